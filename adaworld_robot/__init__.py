@@ -1,0 +1,1 @@
+"""adaworld_robot: see DESIGN.md."""

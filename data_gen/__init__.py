@@ -1,0 +1,1 @@
+"""data_gen: see DESIGN.md."""

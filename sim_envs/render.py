@@ -1,0 +1,93 @@
+"""One reused offscreen renderer per env, at benchmark quality.
+
+At 64×64 MSAA, shadows, reflections and the skybox change almost nothing visible but cost most of the frame time on a
+software rasteriser (llvmpipe: 6-20 frames/s with them, 90-170 without), so they are off unless asked for.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+
+class BlankFrameError(RuntimeError):
+    """The renderer returned a frame of a single colour: a broken GL context, never a valid observation."""
+
+
+@dataclass(frozen=True)
+class FreeCamera:
+    """A camera not defined in the model (RoboDesk's protocol camera)."""
+
+    distance: float
+    azimuth: float
+    elevation: float
+    lookat: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    height: int = 64
+    width: int = 64
+    camera: str | FreeCamera = "agentview"  # a camera name in the model, or a free camera
+    msaa: bool = False
+    shadows: bool = False
+    reflections: bool = False
+    skybox: bool = False
+    visible_geom_groups: tuple[int, ...] = field(default=(0, 1, 2))
+
+
+def check_frame(frame: np.ndarray) -> np.ndarray:
+    """Raise on a frame whose pixels are all the same colour (all black, all white, ...)."""
+    flat = frame.reshape(-1, frame.shape[-1])
+    if (flat == flat[0]).all():
+        raise BlankFrameError(
+            f"rendered frame is a single colour {tuple(int(c) for c in flat[0])}: the GL context is broken "
+            "(try MUJOCO_GL=osmesa, or check that the camera looks at the scene)"
+        )
+    return frame
+
+
+class Renderer:
+    """Renders one model's data from one camera into uint8 frames, reusing a single GL context."""
+
+    def __init__(self, model: mujoco.MjModel, config: RenderConfig):
+        self.config = config
+        if not config.msaa:
+            model.vis.quality.offsamples = 0  # read when the GL context is made
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, config.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, config.height)
+        self._renderer = mujoco.Renderer(model, height=config.height, width=config.width)
+        self._camera = self._make_camera(model, config.camera)
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = 0
+        self._option.sitegroup[:] = 0  # sites are markers for debugging, never part of an observation
+        for group in config.visible_geom_groups:
+            self._option.geomgroup[group] = 1
+        flags = self._renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = config.shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = config.reflections
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = config.skybox
+
+    @staticmethod
+    def _make_camera(model: mujoco.MjModel, camera: str | FreeCamera) -> mujoco.MjvCamera:
+        view = mujoco.MjvCamera()
+        if isinstance(camera, FreeCamera):
+            view.type = mujoco.mjtCamera.mjCAMERA_FREE
+            view.distance, view.azimuth, view.elevation = camera.distance, camera.azimuth, camera.elevation
+            view.lookat[:] = camera.lookat
+            return view
+        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if camera_id < 0:
+            names = [model.camera(i).name for i in range(model.ncam)]
+            raise ValueError(f"unknown camera {camera!r}; valid choices: {', '.join(names)}")
+        view.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        view.fixedcamid = camera_id
+        return view
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        self._renderer.update_scene(data, camera=self._camera, scene_option=self._option)
+        return check_frame(self._renderer.render())
+
+    def close(self) -> None:
+        self._renderer.close()

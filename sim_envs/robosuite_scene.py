@@ -1,0 +1,133 @@
+"""The robosuite tabletop push scene, composed from robosuite 1.5's own models and compiled to a plain MjModel.
+
+robosuite builds the scene (Panda on its mount, the table arena, the four primitive objects); we then drive it
+without robosuite's env loop, which is what makes it fast:
+- the hand follows a mocap target through a weld (position control of the end effector, as OSC_POSITION does), so no
+  controller runs in Python between physics steps;
+- no air drag (robosuite's default fluid model costs half of every physics step);
+- only the hand, fingers, objects and table collide (the arm links sweep above the objects in every push);
+- the robot is drawn with its coarse collision hulls instead of its 350k-vertex visual meshes, which alone cost
+  ~20 ms a frame on a software rasteriser and are invisible detail at 64×64.
+"""
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+TABLE_SIZE = (0.8, 0.8, 0.05)
+TABLE_TOP_Z = 0.8
+RENDER_GROUP = 1  # geoms drawn in observations
+HIDDEN_GROUP = 4  # geoms never drawn
+
+# name, robosuite object kind, robosuite size argument (half-extents / radius, half-height), horizontal radius
+PUSH_OBJECTS = (
+    ("cube", "box", (0.03, 0.03, 0.03), 0.0425),
+    ("small_cube", "box", (0.02, 0.02, 0.02), 0.0283),
+    ("cylinder", "cylinder", (0.03, 0.03), 0.03),
+    ("ball", "ball", (0.035,), 0.035),
+)
+# 13 textures from robosuite's asset folder, one drawn per object per episode.
+TEXTURES = (
+    "red-wood", "blue-wood", "green-wood", "dark-wood", "light-wood", "brass-ambra", "ceramic", "clay",
+    "gray-felt", "pink-plaster", "yellow-plaster", "steel-brushed", "wood-tiles",
+)
+ROBOT_INIT_QPOS = np.array([0.0, np.pi / 16.0, 0.0, -np.pi / 2.0 - np.pi / 3.0, 0.0, np.pi - 0.2, np.pi / 4])
+CAMERA_NAME = "vp2_front"
+
+
+@dataclass
+class PushScene:
+    model: mujoco.MjModel
+    arm_qpos_addresses: np.ndarray  # (7,)
+    finger_actuators: np.ndarray  # (2,)
+    object_qpos_addresses: np.ndarray  # (4,) start of each free joint's 7 qpos
+    object_visual_geoms: np.ndarray  # (4,) the textured geom of each object
+    texture_material_ids: np.ndarray  # (13,)
+    mocap_id: int
+    eef_body_id: int
+
+
+def _robosuite_task_xml() -> str:
+    from robosuite.models.arenas import TableArena
+    from robosuite.models.bases import robot_base_factory
+    from robosuite.models.grippers import gripper_factory
+    from robosuite.models.objects import BallObject, BoxObject, CylinderObject
+    from robosuite.models.robots import Panda
+    from robosuite.models.tasks import ManipulationTask
+
+    robot = Panda()
+    robot.add_base(base=robot_base_factory(robot.default_base, idn=0))
+    robot.add_gripper(gripper_factory("PandaGripper", idn=0), robot.eef_name["right"])
+    robot.set_base_xpos(robot.base_xpos_offset["table"](TABLE_SIZE[0]))
+    arena = TableArena(table_full_size=TABLE_SIZE, table_offset=(0, 0, TABLE_TOP_Z))
+    arena.set_origin([0, 0, 0])
+    kinds = {"box": BoxObject, "cylinder": CylinderObject, "ball": BallObject}
+    objects = [kinds[kind](name=name, size=list(size), rgba=[1, 1, 1, 1]) for name, kind, size, _ in PUSH_OBJECTS]
+    return ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=objects).get_xml()
+
+
+def _add_scene_elements(xml: str) -> str:
+    import robosuite
+
+    root = ET.fromstring(xml)
+    texture_dir = os.path.join(os.path.dirname(robosuite.__file__), "models", "assets", "textures")
+    asset = root.find("asset")
+    for name in TEXTURES:
+        ET.SubElement(asset, "texture", name=f"vp2_tex_{name}", type="cube", file=os.path.join(texture_dir, f"{name}.png"))
+        ET.SubElement(asset, "material", name=f"vp2_mat_{name}", texture=f"vp2_tex_{name}", texrepeat="1 1",
+                      specular="0.4", shininess="0.1")
+    worldbody = root.find("worldbody")
+    ET.SubElement(worldbody, "body", name="eef_target", mocap="true", pos="0 0 1")
+    # Front-top view of the table, centred on the placement area.
+    ET.SubElement(worldbody, "camera", name=CAMERA_NAME, mode="fixed", pos="0.6 0 1.4",
+                  xyaxes="0 1 0 -0.71 0 0.7", fovy="50")
+    equality = root.find("equality")
+    if equality is None:
+        equality = ET.SubElement(root, "equality")
+    ET.SubElement(equality, "weld", name="eef_weld", body1="eef_target", body2="gripper0_eef",
+                  relpose="0 0 0 1 0 0 0", solref="0.02 1", solimp="0.9 0.95 0.001")
+    contact = root.find("contact")
+    if contact is None:
+        contact = ET.SubElement(root, "contact")
+    ET.SubElement(contact, "exclude", body1="gripper0_leftfinger", body2="gripper0_rightfinger")
+    return ET.tostring(root, encoding="unicode")
+
+
+def build_push_scene(physics_timestep: float) -> PushScene:
+    model = mujoco.MjModel.from_xml_string(_add_scene_elements(_robosuite_task_xml()))
+    model.opt.timestep = physics_timestep
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    model.opt.density = model.opt.viscosity = 0.0  # robosuite's air drag: half the step time, nothing visible
+    for body in range(model.nbody):
+        if model.body(body).name.startswith(("robot0_", "gripper0_")):
+            model.body_gravcomp[body] = 1.0  # the weld positions the hand; the arm should not sag under gravity
+    for geom in range(model.ngeom):
+        name = model.geom(geom).name
+        body_name = model.body(model.geom_bodyid[geom]).name
+        is_robot = body_name.startswith(("robot0_", "gripper0_", "fixed_mount0_"))
+        if name.startswith("robot0_link") and name.endswith("_collision"):
+            model.geom_contype[geom] = model.geom_conaffinity[geom] = 0  # the arm never touches the objects
+        if is_robot:
+            collision = model.geom_group[geom] == 0
+            model.geom_group[geom] = RENDER_GROUP if collision else HIDDEN_GROUP
+            if collision:
+                model.geom_rgba[geom] = (0.25, 0.25, 0.27, 1.0) if "finger" in name or "hand" in name else (
+                    0.92, 0.92, 0.92, 1.0)
+                model.geom_matid[geom] = -1
+    arm_joints = [model.joint(f"robot0_joint{i}") for i in range(1, 8)]
+    objects = [model.joint(f"{name}_joint0").qposadr[0] for name, *_ in PUSH_OBJECTS]
+    visual_geoms = [model.geom(f"{name}_g0_vis").id for name, *_ in PUSH_OBJECTS]
+    return PushScene(
+        model=model,
+        arm_qpos_addresses=np.array([joint.qposadr[0] for joint in arm_joints]),
+        finger_actuators=np.array([model.actuator(f"gripper0_gripper_finger_joint{i}").id for i in (1, 2)]),
+        object_qpos_addresses=np.array(objects),
+        object_visual_geoms=np.array(visual_geoms),
+        texture_material_ids=np.array([model.material(f"vp2_mat_{name}").id for name in TEXTURES]),
+        mocap_id=int(model.body("eef_target").mocapid[0]),
+        eef_body_id=model.body("gripper0_eef").id,
+    )

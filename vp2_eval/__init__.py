@@ -1,0 +1,1 @@
+"""vp2_eval: see DESIGN.md."""
