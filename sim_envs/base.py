@@ -127,9 +127,15 @@ def get_physics_state(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 
 def set_physics_state(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray) -> None:
-    """Restore the integration state and recompute positions, so readouts and frames match the saved moment."""
-    mujoco.mj_setState(model, data, np.ascontiguousarray(state, dtype=np.float64), PHYSICS_STATE)
+    """Restore the integration state and recompute positions, so readouts and frames match the saved moment.
+
+    mj_forward rewrites the solver warm start (to 1e-12), so the state is written again after it: the next step
+    then starts from exactly the saved warm start and repeats the original trajectory bit for bit.
+    """
+    state = np.ascontiguousarray(state, dtype=np.float64)
+    mujoco.mj_setState(model, data, state, PHYSICS_STATE)
     mujoco.mj_forward(model, data)
+    mujoco.mj_setState(model, data, state, PHYSICS_STATE)
 
 
 def check_state_size(state: np.ndarray, expected: int, env_name: str) -> np.ndarray:

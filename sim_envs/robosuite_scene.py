@@ -11,6 +11,8 @@ without robosuite's env loop, which is what makes it fast:
 """
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -51,7 +53,19 @@ class PushScene:
     eef_body_id: int
 
 
+@contextlib.contextmanager
+def _quiet_robosuite_import():
+    """robosuite warns at import about optional extras (macros file, robosuite_models, mink) this scene never uses."""
+    logging.disable(logging.WARNING)
+    try:
+        yield
+    finally:
+        logging.disable(logging.NOTSET)
+
+
 def _robosuite_task_xml() -> str:
+    with _quiet_robosuite_import():
+        import robosuite  # noqa: F401
     from robosuite.models.arenas import TableArena
     from robosuite.models.bases import robot_base_factory
     from robosuite.models.grippers import gripper_factory

@@ -1,0 +1,5 @@
+import sys
+
+from sim_envs.cli import main
+
+sys.exit(main())

@@ -1,0 +1,119 @@
+"""``sim-envs``: list the registered envs and render a short GIF of each (the quick check that rendering works)."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+
+@dataclass
+class GalleryConfig:
+    out: str = field(default="out/gallery", metadata={"help": "folder for one GIF per env and a contact sheet PNG"})
+    envs: tuple[str, ...] = field(default=(), metadata={"help": "env ids to render (default: every registered id)"})
+    steps: int = field(default=15, metadata={"help": "actions per GIF (the protocol's episode length is 15)"})
+    seed: int = field(default=0, metadata={"help": "reset seed and seed of the smooth random actions"})
+    scale: int = field(default=3, metadata={"help": "upscale factor of the saved frames (64×64 is tiny on screen)"})
+
+
+def _smooth_random_actions(rng: np.random.Generator, steps: int, dim: int) -> np.ndarray:
+    """Time-correlated noise (β = 0.5, as the protocol's planner samples), so the arm visibly travels."""
+    actions = np.zeros((steps, dim))
+    for t in range(steps):
+        previous = actions[t - 1] if t else 0.0
+        actions[t] = np.clip(0.5 * previous + 0.5 * rng.normal(0.0, 1.5, size=dim), -1, 1)
+    return actions
+
+
+def _write_atomically(path: str, write) -> None:
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=directory, suffix=os.path.splitext(path)[1])
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def gallery(config: GalleryConfig) -> list[str]:
+    import imageio.v2 as imageio
+    from tqdm import tqdm
+
+    import sim_envs
+
+    env_ids = config.envs or sim_envs.ENV_IDS
+    for env_id in env_ids:
+        sim_envs.registry.check_env_id(env_id)
+    if config.steps <= 0:
+        raise ValueError(f"steps must be > 0, got {config.steps}")
+    os.makedirs(config.out, exist_ok=True)
+    written, first_frames = [], []
+    for env_id in tqdm(env_ids, desc="rendering", unit="env"):
+        env = sim_envs.make(env_id)
+        observation, _ = env.reset(seed=config.seed)
+        rng = np.random.default_rng(config.seed)
+        frames = [observation["image"]]
+        started = time.perf_counter()
+        for action in _smooth_random_actions(rng, config.steps, env.action_space.shape[0]):
+            observation, *_ = env.step(action.astype(np.float32))
+            frames.append(observation["image"])
+        seconds = time.perf_counter() - started
+        env.close()
+        big = [np.kron(f, np.ones((config.scale, config.scale, 1), dtype=np.uint8)) for f in frames]
+        path = os.path.join(config.out, env_id.replace("/", "_") + ".gif")
+        _write_atomically(path, lambda tmp: imageio.mimsave(tmp, big, duration=0.25, loop=0))
+        tqdm.write(f"{env_id:40s} {config.steps / seconds:6.1f} steps/s  -> {path}")
+        written.append(path)
+        first_frames.append(frames[0])
+    columns = 4
+    rows = -(-len(first_frames) // columns)
+    sheet = np.full((rows * 64, columns * 64, 3), 255, np.uint8)
+    for i, frame in enumerate(first_frames):
+        r, c = divmod(i, columns)
+        sheet[r * 64:(r + 1) * 64, c * 64:(c + 1) * 64] = frame
+    sheet_path = os.path.join(config.out, "contact_sheet.png")
+    _write_atomically(sheet_path, lambda tmp: imageio.imwrite(tmp, np.kron(sheet, np.ones((2, 2, 1), np.uint8))))
+    print(f"contact sheet of first frames: {sheet_path}")
+    return written
+
+
+def _add_dataclass_arguments(parser: argparse.ArgumentParser, config_type) -> None:
+    for f in fields(config_type):
+        flag = "--" + f.name.replace("_", "-")
+        if isinstance(f.default, tuple):
+            parser.add_argument(flag, nargs="+", default=list(f.default), help=f.metadata["help"])
+        else:
+            parser.add_argument(flag, type=type(f.default), default=f.default,
+                                help=f"{f.metadata['help']} (default: {f.default})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="sim-envs", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("list", help="print the registered env ids")
+    gallery_parser = commands.add_parser("gallery", help="render a short GIF of every registered env")
+    _add_dataclass_arguments(gallery_parser, GalleryConfig)
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "list":
+            import sim_envs
+
+            print("\n".join(sim_envs.ENV_IDS))
+        else:
+            values = {f.name: getattr(args, f.name) for f in fields(GalleryConfig)}
+            values["envs"] = tuple(values["envs"])
+            gallery(GalleryConfig(**values))
+    except (ValueError, RuntimeError) as error:
+        print(f"sim-envs: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

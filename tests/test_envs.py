@@ -1,0 +1,112 @@
+"""Behaviour every registered env promises: Gymnasium API, 64×64 frames, determinism, exact state restore."""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import sim_envs
+from sim_envs.base import EPISODE_STEPS
+
+_ENVS: dict[str, gym.Env] = {}
+
+
+def _env(env_id: str) -> gym.Env:
+    """One env per id for the whole session: building a scene and a GL context costs seconds."""
+    if env_id not in _ENVS:
+        _ENVS[env_id] = sim_envs.make(env_id)
+    return _ENVS[env_id]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _close_envs():
+    yield
+    for env in _ENVS.values():
+        env.close()
+
+
+def _actions(env: gym.Env, seed: int, steps: int = EPISODE_STEPS) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, size=(steps, *env.action_space.shape)).astype(np.float32)
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_gymnasium_env_checker(env_id):
+    check_env(_env(env_id).unwrapped, skip_render_check=False)
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_observation_is_a_64x64_frame_that_is_not_blank(env_id):
+    env = _env(env_id)
+    observation, _ = env.reset(seed=1)
+    image = observation["image"]
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8
+    assert image.std() > 5.0, "frame is nearly uniform"
+    np.testing.assert_array_equal(env.render(), image)
+    assert observation["state"].dtype == np.float64 and np.isfinite(observation["state"]).all()
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_same_seed_gives_the_same_trajectory(env_id):
+    env = _env(env_id)
+    runs = []
+    for _ in range(2):
+        observation, _ = env.reset(seed=7)
+        frames, states = [observation["image"]], [observation["state"]]
+        for t, action in enumerate(_actions(env, seed=3)):
+            observation, reward, terminated, truncated, _ = env.step(action)
+            frames.append(observation["image"])
+            states.append(observation["state"])
+            assert truncated == (t == EPISODE_STEPS - 1)
+        runs.append((np.stack(frames), np.stack(states)))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert not np.array_equal(runs[0][0][0], runs[0][0][-1]), "the actions changed nothing in the frame"
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_different_seeds_give_different_scenes(env_id):
+    env = _env(env_id)
+    first = env.reset(seed=11)[0]["state"]
+    second = env.reset(seed=12)[0]["state"]
+    assert not np.array_equal(first, second)
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_state_round_trip_is_exact(env_id):
+    """Restoring a saved state, even after another reset, gives the same next state and the same frame, bit for bit."""
+    env = _env(env_id).unwrapped
+    env.reset(seed=5)
+    actions = _actions(env, seed=9, steps=4)
+    for action in actions[:2]:
+        env.step(action)
+    saved = env.get_state()
+    saved_frame = env.render()
+    expected = [env.step(action)[0] for action in actions[2:]]
+    env.reset(seed=6)
+    env.set_state(saved)
+    np.testing.assert_array_equal(env.get_state(), saved)
+    np.testing.assert_array_equal(env.render(), saved_frame)
+    replayed = [env.step(action)[0] for action in actions[2:]]
+    for want, got in zip(expected, replayed):
+        np.testing.assert_array_equal(got["state"], want["state"])
+        np.testing.assert_array_equal(got["image"], want["image"])
+
+
+@pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
+def test_bad_actions_are_refused_with_a_clear_error(env_id):
+    env = _env(env_id)
+    env.reset(seed=0)
+    dim = env.action_space.shape[0]
+    with pytest.raises(ValueError, match=rf"expects shape \({dim},\)"):
+        env.step(np.zeros(dim + 1, np.float32))
+    bad = np.zeros(dim, np.float32)
+    bad[0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(bad)
+
+
+def test_unknown_env_id_names_the_valid_ones():
+    with pytest.raises(ValueError, match="valid choices: vp2/RobosuitePush-v0"):
+        sim_envs.make("vp2/RobosuitePull-v0")
