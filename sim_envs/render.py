@@ -7,8 +7,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import atexit
+import weakref
+
 import mujoco
 import numpy as np
+
+# Renderers still open at exit are closed before mujoco's own exit hook terminates the EGL display; closing them
+# later, from __del__, prints EGL errors for a context that was fine. The hook is registered after the first GL
+# context exists, so that it runs before mujoco's (atexit runs last-registered first).
+_OPEN_RENDERERS: "weakref.WeakSet[Renderer]" = weakref.WeakSet()
+_exit_hook_registered = False
+
+
+def _close_open_renderers() -> None:
+    for renderer in list(_OPEN_RENDERERS):
+        renderer.close()
 
 
 class BlankFrameError(RuntimeError):
@@ -68,6 +82,11 @@ class Renderer:
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = config.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = config.reflections
         flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = config.skybox
+        global _exit_hook_registered
+        if not _exit_hook_registered:
+            atexit.register(_close_open_renderers)
+            _exit_hook_registered = True
+        _OPEN_RENDERERS.add(self)
 
     @staticmethod
     def _make_camera(model: mujoco.MjModel, camera: str | FreeCamera) -> mujoco.MjvCamera:
@@ -90,4 +109,7 @@ class Renderer:
         return check_frame(self._renderer.render())
 
     def close(self) -> None:
-        self._renderer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        _OPEN_RENDERERS.discard(self)
