@@ -29,7 +29,7 @@ class RobosuitePushConfig:
     max_displacement_m: float = 0.05
     placement_x: tuple[float, float] = (-0.1, 0.3)  # object centres, relative to the table centre
     placement_y: tuple[float, float] = (-0.15, 0.15)
-    placement_gap_m: float = 0.01
+    placement_gap_m: float = 0.005
     # Where the end-effector target may go: above the table top, inside the table's footprint.
     workspace_low: tuple[float, float, float] = (-0.3, -0.35, TABLE_TOP_Z + 0.03)
     workspace_high: tuple[float, float, float] = (0.4, 0.35, TABLE_TOP_Z + 0.35)

@@ -25,12 +25,13 @@ TABLE_TOP_Z = 0.8
 RENDER_GROUP = 1  # geoms drawn in observations
 HIDDEN_GROUP = 4  # geoms never drawn
 
-# name, robosuite object kind, robosuite size argument (half-extents / radius, half-height), horizontal radius
+# name, robosuite object kind, robosuite size argument (half-extents / radius, half-height) as the protocol lists
+# them, horizontal radius (for non-overlapping placement)
 PUSH_OBJECTS = (
-    ("cube", "box", (0.03, 0.03, 0.03), 0.0425),
-    ("small_cube", "box", (0.02, 0.02, 0.02), 0.0283),
-    ("cylinder", "cylinder", (0.03, 0.03), 0.03),
-    ("ball", "ball", (0.035,), 0.035),
+    ("cube", "box", (0.06, 0.06, 0.06), 0.085),
+    ("small_cube", "box", (0.04, 0.04, 0.04), 0.057),
+    ("cylinder", "cylinder", (0.06, 0.06), 0.06),
+    ("ball", "ball", (0.07,), 0.07),
 )
 # 13 textures from robosuite's asset folder, one drawn per object per episode.
 TEXTURES = (
@@ -97,8 +98,8 @@ def _add_scene_elements(xml: str) -> str:
     worldbody = root.find("worldbody")
     ET.SubElement(worldbody, "body", name="eef_target", mocap="true", pos="0 0 1")
     # Front-top view of the table, centred on the placement area.
-    ET.SubElement(worldbody, "camera", name=CAMERA_NAME, mode="fixed", pos="0.6 0 1.4",
-                  xyaxes="0 1 0 -0.71 0 0.7", fovy="50")
+    ET.SubElement(worldbody, "camera", name=CAMERA_NAME, mode="fixed", pos="0.6 0 1.3",
+                  xyaxes="0 1 0 -0.69 0 0.72", fovy="50")
     equality = root.find("equality")
     if equality is None:
         equality = ET.SubElement(root, "equality")
