@@ -18,6 +18,7 @@ EPISODE_STEPS = 15  # the VP² protocol: one zero action after reset, then 14 pl
 
 class VP2Env(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    goal_conditioned = False  # True when success is only defined against a goal state (robosuite push)
 
     def __init__(self, action_dim: int, state_dim: int, image_size: int = 64, render_mode: str | None = "rgb_array"):
         if render_mode not in (None, "rgb_array"):

@@ -6,7 +6,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
@@ -83,14 +83,46 @@ def gallery(config: GalleryConfig) -> list[str]:
     return written
 
 
-def _add_dataclass_arguments(parser: argparse.ArgumentParser, config_type) -> None:
+def add_config_arguments(parser: argparse.ArgumentParser, config_type, positional: tuple[str, ...] = ()) -> None:
+    """One option per dataclass field, its help text from the field's metadata (shared by the data-gen and vp2-eval
+    CLIs)."""
     for f in fields(config_type):
-        flag = "--" + f.name.replace("_", "-")
-        if isinstance(f.default, tuple):
-            parser.add_argument(flag, nargs="+", default=list(f.default), help=f.metadata["help"])
+        default = f.default if f.default_factory is MISSING else f.default_factory()
+        name = f.name if f.name in positional else f.metadata.get("flag", "--" + f.name.replace("_", "-"))
+        destination = {} if f.name in positional else {"dest": f.name}
+        help_text = f.metadata.get("help", "")
+        if isinstance(default, bool):
+            parser.add_argument(name, action=argparse.BooleanOptionalAction, default=default, help=help_text)
+        elif isinstance(default, tuple):
+            shown = f" (default: {' '.join(map(str, default))})" if default else ""
+            element = _tuple_element_type(f.type)
+            if f.metadata.get("repeat"):  # --env A --env B
+                parser.add_argument(name, action="append", type=element, default=None, help=help_text + shown,
+                                    **destination)
+            else:
+                parser.add_argument(name, nargs="*" if f.name in positional else "+", type=element,
+                                    default=list(default), help=help_text + shown, **destination)
         else:
-            parser.add_argument(flag, type=type(f.default), default=f.default,
-                                help=f"{f.metadata['help']} (default: {f.default})")
+            parser.add_argument(name, type=type(default), default=default, help=f"{help_text} (default: {default})")
+
+
+def _tuple_element_type(annotation) -> type:
+    """int / float / str from an annotation such as ``tuple[int, ...]`` (a string under postponed evaluation)."""
+    text = str(annotation)
+    for name, kind in (("int", int), ("float", float)):
+        if f"[{name}" in text:
+            return kind
+    return str
+
+
+def config_from_arguments(config_type, args: argparse.Namespace):
+    values = {}
+    for f in fields(config_type):
+        value = getattr(args, f.name)
+        if value is None and f.metadata.get("repeat"):
+            continue  # the option was not given: the field's default
+        values[f.name] = tuple(value) if isinstance(value, list) else value
+    return config_type(**values)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     commands.add_parser("list", help="print the registered env ids")
     gallery_parser = commands.add_parser("gallery", help="render a short GIF of every registered env")
-    _add_dataclass_arguments(gallery_parser, GalleryConfig)
+    add_config_arguments(gallery_parser, GalleryConfig)
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
@@ -106,9 +138,7 @@ def main(argv: list[str] | None = None) -> int:
 
             print("\n".join(sim_envs.ENV_IDS))
         else:
-            values = {f.name: getattr(args, f.name) for f in fields(GalleryConfig)}
-            values["envs"] = tuple(values["envs"])
-            gallery(GalleryConfig(**values))
+            gallery(config_from_arguments(GalleryConfig, args))
     except (ValueError, RuntimeError) as error:
         print(f"sim-envs: error: {error}", file=sys.stderr)
         return 2

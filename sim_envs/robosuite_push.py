@@ -39,6 +39,8 @@ class RobosuitePushConfig:
 class RobosuitePushEnv(VP2Env):
     """Panda, end-effector position control, four objects (cube, small cube, cylinder, ball) with random textures."""
 
+    goal_conditioned = True
+
     def __init__(self, config: RobosuitePushConfig | None = None, render_mode: str | None = "rgb_array"):
         self.config = config or RobosuitePushConfig()
         self.scene = build_push_scene(self.config.physics_timestep)

@@ -1,0 +1,41 @@
+"""``data-gen``: collect trajectory datasets, build the benchmark task sets, inspect both."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import sim_envs  # noqa: F401  (GL backend before mujoco)
+from sim_envs.cli import add_config_arguments, config_from_arguments
+
+from data_gen.collect import CollectConfig, CollectError, collect
+from data_gen.dataset import DatasetError
+from data_gen.inspection import InfoConfig, PreviewConfig, info, preview
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="data-gen", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    collect_parser = commands.add_parser("collect", help="collect trajectories into an HDF5 dataset",
+                                         description=CollectConfig.__doc__)
+    add_config_arguments(collect_parser, CollectConfig)
+    add_config_arguments(commands.add_parser("info", help="summarise a dataset file"), InfoConfig, positional=("file",))
+    add_config_arguments(commands.add_parser("preview", help="GIF of a demo, or a grid of several"), PreviewConfig,
+                         positional=("file",))
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "collect":
+            command_line = "data-gen " + " ".join(sys.argv[1:] if argv is None else argv)
+            path = collect(config_from_arguments(CollectConfig, args), command_line)
+            print(f"wrote {path}")
+        elif args.command == "info":
+            info(config_from_arguments(InfoConfig, args))
+        elif args.command == "preview":
+            preview(config_from_arguments(PreviewConfig, args))
+    except KeyboardInterrupt:
+        print("\ndata-gen: interrupted; finished episodes are kept, rerun the same command with --resume",
+              file=sys.stderr)
+        return 130
+    except (ValueError, CollectError, DatasetError) as error:
+        print(f"data-gen: error: {error}", file=sys.stderr)
+        return 2
+    return 0

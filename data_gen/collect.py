@@ -1,0 +1,273 @@
+"""``data-gen collect``: scripted, perturbed or random trajectories, collected in parallel into one dataset file.
+
+Every episode's seeds derive from (run seed, episode index, attempt) alone, so the same command writes the same
+content whatever the worker count, and a resumed run continues exactly where the killed one stopped.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from data_gen import dataset
+from data_gen.policies import NoiseConfig
+
+RUN_FILE = "run.json"
+# Fields that define a collection's content: a resume must match them exactly.
+CONTENT_FIELDS = ("envs", "policy", "episodes", "steps", "noise", "noise_beta", "seed", "max_attempts")
+
+
+@dataclass
+class CollectConfig:
+    """Collect scripted, perturbed or random trajectories in parallel into one robomimic-style HDF5 file."""
+
+    envs: tuple[str, ...] = field(default=("vp2/RobosuitePush-v0",), metadata={
+        "flag": "--env", "repeat": True, "help": "env id; repeat --env to alternate several envs episode by episode"})
+    policy: str = field(default="scripted", metadata={"help": "scripted, random or biased"})
+    episodes: int = field(default=100, metadata={"help": "trajectories to keep"})
+    steps: int = field(default=30, metadata={"help": "actions per trajectory"})
+    noise: float = field(default=0.0, metadata={"help": "std of the Gaussian action noise, in action units"})
+    noise_beta: float = field(default=0.5, metadata={"help": "time correlation of the noise (0: independent)"})
+    seed: int = field(default=0, metadata={"help": "run seed; every episode's seeds derive from it"})
+    workers: int = field(default=2, metadata={"help": "worker processes (spawned; 1 collects in this process)"})
+    max_attempts: int = field(default=50, metadata={
+        "help": "tries per episode slot before giving up when the policy rejects its trajectories"})
+    out: str = field(default="data/trajectories.hdf5", metadata={"help": "output HDF5 file"})
+    resume: bool = field(default=False, metadata={"help": "finish an interrupted run of the same command"})
+    overwrite: bool = field(default=False, metadata={"help": "replace an existing output file"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+
+class CollectError(RuntimeError):
+    pass
+
+
+def episode_seeds(run_seed: int, index: int, attempt: int) -> tuple[int, int]:
+    """(env reset seed, policy generator seed) of one attempt at one episode slot."""
+    reset_seed, policy_seed = np.random.SeedSequence([run_seed, index, attempt]).generate_state(2)
+    return int(reset_seed), int(policy_seed)
+
+
+def env_for_episode(envs: tuple[str, ...], index: int) -> str:
+    return envs[index % len(envs)]
+
+
+def validate(config: CollectConfig) -> None:
+    import sim_envs
+    from data_gen.policies import make_policy
+
+    if not config.envs:
+        raise ValueError("envs: give at least one env id")
+    for env_id in config.envs:
+        sim_envs.registry.check_env_id(env_id)
+        make_policy(config.policy, env_id, NoiseConfig(config.noise, config.noise_beta))
+    for name in ("episodes", "steps", "workers", "max_attempts"):
+        if getattr(config, name) <= 0:
+            raise ValueError(f"{name} must be > 0, got {getattr(config, name)}")
+    if config.noise < 0 or not 0 <= config.noise_beta < 1:
+        raise ValueError(f"noise must be >= 0 and noise_beta in [0, 1), got {config.noise}, {config.noise_beta}")
+    if config.resume and config.overwrite:
+        raise ValueError("resume and overwrite exclude each other")
+    directory = os.path.dirname(os.path.abspath(config.out)) or "."
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"out: cannot create {directory} ({error.strerror})") from None
+    if not os.access(directory, os.W_OK):
+        raise ValueError(f"out: cannot write to {directory}")
+
+
+# --- one episode, in whichever process runs it ------------------------------------------------------------------
+_WORKER_ENVS: dict = {}
+
+
+def _env(env_id: str):
+    import sim_envs
+
+    if env_id not in _WORKER_ENVS:
+        _WORKER_ENVS[env_id] = sim_envs.make(env_id)
+    return _WORKER_ENVS[env_id]
+
+
+def collect_episode(config: CollectConfig, index: int) -> dataset.Episode:
+    """Run attempts at slot ``index`` until the policy accepts one; the trajectory and its seeds."""
+    from data_gen.policies import make_policy
+
+    env_id = env_for_episode(config.envs, index)
+    env = _env(env_id)
+    policy = make_policy(config.policy, env_id, NoiseConfig(config.noise, config.noise_beta))
+    for attempt in range(config.max_attempts):
+        reset_seed, policy_seed = episode_seeds(config.seed, index, attempt)
+        observation, _ = env.reset(seed=reset_seed)
+        policy.reset(env, np.random.default_rng(policy_seed), index)
+        initial = env.unwrapped.get_state()
+        actions, states, images, observation_states = [], [initial], [observation["image"]], [observation["state"]]
+        solved = False
+        for _ in range(config.steps):
+            action = np.asarray(policy.act(env, observation), dtype=np.float32)
+            observation, *_ = env.step(action)
+            actions.append(action)
+            states.append(env.unwrapped.get_state())
+            images.append(observation["image"])
+            observation_states.append(observation["state"])
+            solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
+        if policy.accept(env, initial):
+            return dataset.Episode(env_id, index, reset_seed, np.stack(actions), np.stack(states), np.stack(images),
+                                   np.stack(observation_states), attempts=attempt + 1, solved=bool(solved))
+    raise CollectError(f"episode {index} ({env_id}): the policy rejected all {config.max_attempts} attempts "
+                       f"(last reset seed {reset_seed})")
+
+
+def _collect_and_write(config: CollectConfig, parts_dir: str, index: int) -> tuple[int, int]:
+    try:
+        episode = collect_episode(config, index)
+    except CollectError:
+        raise
+    except Exception as error:  # report the slot and its seed; the other episodes carry on
+        reset_seed, _ = episode_seeds(config.seed, index, 0)
+        raise CollectError(f"episode {index} (first reset seed {reset_seed}) failed: "
+                           f"{error.__class__.__name__}: {error}") from None
+    dataset.write_shard(parts_dir, episode)
+    return index, episode.attempts
+
+
+def _worker_init() -> None:
+    import sim_envs  # noqa: F401  (GL backend before mujoco, in every spawned worker)
+
+
+# --- the run -----------------------------------------------------------------------------------------------------
+def _content(config: CollectConfig) -> dict:
+    values = asdict(config)
+    return {name: list(values[name]) if isinstance(values[name], tuple) else values[name] for name in CONTENT_FIELDS}
+
+
+def _prepare_output(config: CollectConfig, parts_dir: str) -> bool:
+    """Check --resume/--overwrite against what is on disk; True when the output is already complete."""
+    content = _content(config)
+    if os.path.exists(config.out) and not os.path.isdir(parts_dir):
+        if config.overwrite:
+            os.unlink(config.out)
+        elif config.resume:
+            with dataset.open_dataset(config.out) as f:
+                recorded = dataset.file_attributes(f).get("collection", {})
+            _check_same_content(recorded, content, config.out)
+            return True
+        else:
+            raise ValueError(f"out: {config.out} exists; pass --resume to finish it or --overwrite to replace it")
+    if os.path.isdir(parts_dir):
+        if config.overwrite:
+            shutil.rmtree(parts_dir)
+        elif not config.resume:
+            raise ValueError(f"out: an interrupted run of {config.out} is in {parts_dir}; pass --resume to finish it "
+                             "or --overwrite to start again")
+        else:
+            run_file = os.path.join(parts_dir, RUN_FILE)
+            try:
+                with open(run_file) as f:
+                    recorded = json.load(f)
+            except (OSError, json.JSONDecodeError) as error:
+                raise dataset.DatasetError(f"{run_file}: unreadable run record ({error})") from None
+            _check_same_content(recorded, content, parts_dir)
+            dataset.remove_stale_temporaries(parts_dir)
+            return False
+    os.makedirs(parts_dir)
+    tmp = os.path.join(parts_dir, RUN_FILE + ".tmp")
+    with open(tmp, "w") as f:
+        json.dump(content, f, indent=1)
+    os.replace(tmp, os.path.join(parts_dir, RUN_FILE))
+    return False
+
+
+def _check_same_content(recorded: dict, content: dict, where: str) -> None:
+    differing = [name for name in CONTENT_FIELDS if recorded.get(name) != content[name]]
+    if differing:
+        details = ", ".join(f"{name}: {recorded.get(name)!r} there, {content[name]!r} now" for name in differing)
+        raise ValueError(f"resume: {where} was collected with other settings ({details})")
+
+
+def file_attributes(config: CollectConfig, command_line: str) -> dict:
+    from importlib.metadata import version
+
+    import sim_envs
+
+    return {
+        "collection": _content(config),
+        "env_ids": list(config.envs),
+        "env_versions": {env_id: env_id.rsplit("-v", 1)[1] for env_id in config.envs},
+        "policy": config.policy,
+        "noise": config.noise,
+        "noise_beta": config.noise_beta,
+        "seed": config.seed,
+        "steps": config.steps,
+        "package_version": version("adaworld-robot"),
+        "gl_backend": sim_envs.GL_BACKEND.name,
+        "command_line": command_line,
+        "created_unix": int(time.time()),
+    }
+
+
+def collect(config: CollectConfig, command_line: str | None = None) -> str:
+    """Collect (or finish collecting) ``config.out``; ``command_line`` is recorded in the file."""
+    validate(config)
+    parts_dir = config.out + ".parts"
+    if _prepare_output(config, parts_dir):
+        print(f"{config.out} is already complete ({config.episodes} episodes)")
+        return config.out
+    attributes = file_attributes(config, command_line or " ".join(sys.argv))
+    done = dataset.finished_indices(parts_dir)
+    todo = [i for i in range(config.episodes) if i not in done]
+    failures = _run_episodes(config, parts_dir, todo, already_done=len(done))
+    if failures:
+        for message in failures:
+            print(f"data-gen: {message}", file=sys.stderr)
+        raise CollectError(f"{len(failures)} episode(s) failed; the {config.episodes - len(failures)} others are kept "
+                           f"in {parts_dir}; rerun with --resume to retry the failed ones")
+    dataset.merge_shards(parts_dir, config.out, config.episodes, attributes)
+    return config.out
+
+
+def _run_episodes(config: CollectConfig, parts_dir: str, todo: list[int], already_done: int) -> list[str]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=config.episodes, initial=already_done, unit="ep", desc="collecting", disable=not config.progress,
+               dynamic_ncols=True, smoothing=0.05)
+    failures: list[str] = []
+    try:
+        if config.workers == 1:
+            _worker_init()
+            for index in todo:
+                try:
+                    _collect_and_write(config, parts_dir, index)
+                except CollectError as error:
+                    failures.append(str(error))
+                bar.update(1)
+            return failures
+        context = multiprocessing.get_context("spawn")  # a process that rendered must never fork
+        pool = ProcessPoolExecutor(config.workers, mp_context=context, initializer=_worker_init)
+        try:
+            pending = {pool.submit(_collect_and_write, config, parts_dir, i): i for i in todo}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    index = pending.pop(future)
+                    try:
+                        future.result()
+                    except CollectError as error:
+                        failures.append(str(error))
+                    except BrokenProcessPool:
+                        reset_seed, _ = episode_seeds(config.seed, index, 0)
+                        failures.append(f"episode {index} (first reset seed {reset_seed}): its worker process died")
+                    bar.update(1)
+        finally:  # on Ctrl-C too: drop queued episodes instead of waiting for them; finished shards are kept
+            pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        bar.close()
+    return failures

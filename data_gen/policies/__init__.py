@@ -1,0 +1,31 @@
+"""Data-collection policies by name, each built for one env id and driven by an explicit generator."""
+from __future__ import annotations
+
+from data_gen.policies.base import NoiseConfig, Perturbed, Policy
+from data_gen.policies.random_policies import BiasedRandom, UniformRandom
+
+POLICY_NAMES = ("scripted", "random", "biased")
+
+
+def scripted_env_ids() -> tuple[str, ...]:
+    return ("vp2/RobosuitePush-v0",)
+
+
+def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
+    """The named policy for ``env_id``; noise (if any) perturbs every policy's actions the same way."""
+    if name not in POLICY_NAMES:
+        raise ValueError(f"unknown policy {name!r}; valid choices: {', '.join(POLICY_NAMES)}")
+    if name == "random":
+        policy: Policy = UniformRandom()
+    elif name == "biased":
+        policy = BiasedRandom()
+    elif env_id == "vp2/RobosuitePush-v0":
+        from data_gen.policies.robosuite_pusher import RobosuitePusher
+
+        policy = RobosuitePusher()
+    else:
+        raise ValueError(f"no scripted policy for {env_id!r}; scripted envs: {', '.join(scripted_env_ids())}")
+    return Perturbed(policy, noise) if noise.std > 0 else policy
+
+
+__all__ = ["POLICY_NAMES", "NoiseConfig", "Perturbed", "Policy", "make_policy", "scripted_env_ids"]
