@@ -10,6 +10,7 @@ from sim_envs.cli import add_config_arguments, config_from_arguments
 from data_gen.collect import CollectConfig, CollectError, collect
 from data_gen.dataset import DatasetError
 from data_gen.inspection import InfoConfig, PreviewConfig, info, preview
+from data_gen.task_sets import TasksConfig, TaskSetError, build_tasks
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -18,6 +19,8 @@ def main(argv: list[str] | None = None) -> int:
     collect_parser = commands.add_parser("collect", help="collect trajectories into an HDF5 dataset",
                                          description=CollectConfig.__doc__)
     add_config_arguments(collect_parser, CollectConfig)
+    add_config_arguments(commands.add_parser("tasks", help="build the fixed benchmark task sets",
+                                             description=TasksConfig.__doc__), TasksConfig)
     add_config_arguments(commands.add_parser("info", help="summarise a dataset file"), InfoConfig, positional=("file",))
     add_config_arguments(commands.add_parser("preview", help="GIF of a demo, or a grid of several"), PreviewConfig,
                          positional=("file",))
@@ -27,6 +30,8 @@ def main(argv: list[str] | None = None) -> int:
             command_line = "data-gen " + " ".join(sys.argv[1:] if argv is None else argv)
             path = collect(config_from_arguments(CollectConfig, args), command_line)
             print(f"wrote {path}")
+        elif args.command == "tasks":
+            build_tasks(config_from_arguments(TasksConfig, args))
         elif args.command == "info":
             info(config_from_arguments(InfoConfig, args))
         elif args.command == "preview":
@@ -35,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\ndata-gen: interrupted; finished episodes are kept, rerun the same command with --resume",
               file=sys.stderr)
         return 130
-    except (ValueError, CollectError, DatasetError) as error:
+    except (ValueError, CollectError, DatasetError, TaskSetError) as error:
         print(f"data-gen: error: {error}", file=sys.stderr)
         return 2
     return 0

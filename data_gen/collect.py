@@ -238,7 +238,7 @@ def _run_episodes(config: CollectConfig, parts_dir: str, todo: list[int], alread
     from tqdm import tqdm
 
     bar = tqdm(total=config.episodes, initial=already_done, unit="ep", desc="collecting", disable=not config.progress,
-               dynamic_ncols=True, smoothing=0.05)
+               dynamic_ncols=True, smoothing=0.05, mininterval=1.0)
     failures: list[str] = []
     try:
         if config.workers == 1:

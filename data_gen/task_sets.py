@@ -1,9 +1,189 @@
-"""Benchmark task sets (filled in by ``data-gen tasks``)."""
+"""Benchmark task sets: fixed instances (env id, seed, initial state, goal state, goal image) in one file per env.
+
+An instance is made by resetting the env with its seed and running the noise-free scripted policy for one episode
+(15 steps); the final state is the goal, so every goal is reachable within an episode, and the goal image is rendered
+from it. Everything derives from the suite seed, the env id and the instance index, so the same command writes the
+same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a file whose
+version or env no longer matches.
+"""
+from __future__ import annotations
+
+import os
+import zlib
+from dataclasses import dataclass, field
+
+import h5py
+import numpy as np
+
+from sim_envs.base import EPISODE_STEPS
+
+TASK_SET_FORMAT = "adaworld-robot/task-set"
+TASK_SET_VERSION = 1
+
+ROBOSUITE = ("vp2/RobosuitePush-v0",)
+ROBODESK = tuple(f"vp2/RoboDesk-{name}-v0" for name in (
+    "PushRed", "PushGreen", "PushBlue", "OpenSlide", "OpenDrawer", "UprightBlockOffTable", "FlatBlockOffTable"))
+METAWORLD = tuple(f"vp2/MetaWorld-{name}-v0" for name in (
+    "Push", "PushWall", "ButtonPress", "ButtonPressTopdown", "ButtonPressWall"))
+# suite -> {env id: instances}
+SUITES: dict[str, dict[str, int]] = {
+    "vp2": {**{e: 100 for e in ROBOSUITE}, **{e: 30 for e in ROBODESK}, **{e: 30 for e in METAWORLD}},
+    "robosuite": {e: 100 for e in ROBOSUITE},
+    "robodesk": {e: 30 for e in ROBODESK},
+    "metaworld": {e: 30 for e in METAWORLD},
+}
+
+
+class TaskSetError(ValueError):
+    pass
+
+
+@dataclass
+class TaskInstance:
+    env_id: str
+    index: int
+    seed: int
+    initial_state: np.ndarray
+    goal_state: np.ndarray
+    goal_image: np.ndarray  # (64, 64, 3) uint8
+
+
+@dataclass
+class TasksConfig:
+    """Build the fixed benchmark task sets: one file of instances per env, from the noise-free scripted policy."""
+
+    suite: str = field(default="vp2", metadata={"help": f"task suite: {', '.join(SUITES)}"})
+    envs: tuple[str, ...] = field(default=(), metadata={
+        "flag": "--env", "repeat": True, "help": "only these env ids of the suite (repeat --env)"})
+    instances: int = field(default=0, metadata={"help": "instances per env (0: the suite's count)"})
+    seed: int = field(default=0, metadata={"help": "suite seed; instance seeds derive from it and the env id"})
+    max_attempts: int = field(default=100, metadata={"help": "seeds tried per instance for a usable goal"})
+    out: str = field(default="tasks", metadata={"help": "folder for one task file per env"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+
+def task_file_name(env_id: str) -> str:
+    return env_id.split("/", 1)[1] + ".hdf5"
+
+
+def instance_seed(suite_seed: int, env_id: str, index: int, attempt: int) -> int:
+    return int(np.random.SeedSequence([suite_seed, zlib.crc32(env_id.encode()), index, attempt]).generate_state(1)[0])
+
+
+def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_attempts: int) -> TaskInstance:
+    for attempt in range(max_attempts):
+        seed = instance_seed(suite_seed, env_id, index, attempt)
+        observation, _ = env.reset(seed=seed)
+        policy.reset(env, np.random.default_rng(seed), index)
+        initial = env.unwrapped.get_state()
+        solved = False
+        for _ in range(EPISODE_STEPS):
+            observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
+            solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
+        usable = policy.accept(env, initial) if env.unwrapped.goal_conditioned else solved
+        if usable:
+            goal = env.unwrapped.get_state()
+            return TaskInstance(env_id, index, seed, initial, goal, env.render())
+    raise TaskSetError(f"{env_id} instance {index}: the scripted policy found no usable goal in {max_attempts} seeds")
+
+
+def write_task_file(path: str, env_id: str, instances: list[TaskInstance], suite_seed: int) -> None:
+    from importlib.metadata import version
+
+    tmp = path + ".tmp"
+    with h5py.File(tmp, "w") as f:
+        f.attrs.update({"format": TASK_SET_FORMAT, "task_set_version": TASK_SET_VERSION, "env_id": env_id,
+                        "suite_seed": suite_seed, "package_version": version("adaworld-robot")})
+        f["seeds"] = np.array([i.seed for i in instances], dtype=np.int64)
+        f["initial_states"] = np.stack([i.initial_state for i in instances])
+        f["goal_states"] = np.stack([i.goal_state for i in instances])
+        f.create_dataset("goal_images", data=np.stack([i.goal_image for i in instances]), compression="gzip",
+                         compression_opts=9, shuffle=True, chunks=(1, 64, 64, 3))
+    os.replace(tmp, path)
+
+
+def build_tasks(config: TasksConfig) -> list[str]:
+    from tqdm import tqdm
+
+    import sim_envs
+    from data_gen.policies import NoiseConfig, make_policy
+
+    if config.suite not in SUITES:
+        raise ValueError(f"unknown suite {config.suite!r}; valid choices: {', '.join(SUITES)}")
+    suite = SUITES[config.suite]
+    for env_id in config.envs:
+        if env_id not in suite:
+            raise ValueError(f"env {env_id!r} is not in suite {config.suite!r}; valid choices: {', '.join(suite)}")
+    if config.instances < 0:
+        raise ValueError(f"instances must be >= 0, got {config.instances}")
+    os.makedirs(config.out, exist_ok=True)
+    written = []
+    for env_id in config.envs or tuple(suite):
+        count = config.instances or suite[env_id]
+        env = sim_envs.make(env_id)
+        policy = make_policy("scripted", env_id, NoiseConfig())
+        progress = tqdm(range(count), desc=env_id, unit="task", disable=not config.progress, mininterval=1.0)
+        instances = [make_instance(env, policy, env_id, config.seed, i, config.max_attempts) for i in progress]
+        env.close()
+        path = os.path.join(config.out, task_file_name(env_id))
+        write_task_file(path, env_id, instances, config.seed)
+        written.append(path)
+        print(f"wrote {path} ({count} instances)")
+    return written
 
 
 def is_task_file(path: str) -> bool:
-    return False
+    try:
+        with h5py.File(path, "r") as f:
+            return f.attrs.get("format") == TASK_SET_FORMAT
+    except OSError:
+        return False
 
 
-def preview_sheet(path: str):
-    raise NotImplementedError
+def load_task_file(path: str) -> list[TaskInstance]:
+    """Instances of one task file; refuses other versions, unknown envs and state sizes the env no longer has."""
+    import sim_envs
+
+    if not os.path.exists(path):
+        raise TaskSetError(f"{path}: no such task file (build it with: data-gen tasks --out {os.path.dirname(path)})")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise TaskSetError(f"{path}: not a readable HDF5 task file") from None
+    with f:
+        if f.attrs.get("format") != TASK_SET_FORMAT:
+            raise TaskSetError(f"{path}: not a task-set file (no '{TASK_SET_FORMAT}' format attribute)")
+        version = int(f.attrs["task_set_version"])
+        if version != TASK_SET_VERSION:
+            raise TaskSetError(f"{path}: task-set version {version}, this package needs {TASK_SET_VERSION}; "
+                               "rebuild it with data-gen tasks")
+        env_id = str(f.attrs["env_id"])
+        if env_id not in sim_envs.ENV_IDS:
+            family = env_id.rsplit("-v", 1)[0]
+            current = [e for e in sim_envs.ENV_IDS if e.rsplit("-v", 1)[0] == family]
+            raise TaskSetError(f"{path}: made for {env_id}, which is no longer registered"
+                               + (f" (now {current[0]}); rebuild it with data-gen tasks" if current else ""))
+        seeds = f["seeds"][()]
+        initial, goal, images = f["initial_states"][()], f["goal_states"][()], f["goal_images"][()]
+    return [TaskInstance(env_id, i, int(seeds[i]), initial[i], goal[i], images[i]) for i in range(len(seeds))]
+
+
+def preview_sheet(path: str, max_instances: int = 16) -> np.ndarray:
+    """A grid with, per instance, the initial image beside the goal image."""
+    import sim_envs
+
+    instances = load_task_file(path)[:max_instances]
+    env = sim_envs.make(instances[0].env_id)
+    pairs = []
+    for instance in instances:
+        env.reset(seed=instance.seed)
+        env.unwrapped.set_state(instance.initial_state)
+        pairs.append(np.concatenate([env.render(), instance.goal_image, np.full((64, 4, 3), 255, np.uint8)], axis=1))
+    env.close()
+    columns = 4
+    rows = -(-len(pairs) // columns)
+    sheet = np.full((rows * 68, columns * pairs[0].shape[1], 3), 255, np.uint8)
+    for i, pair in enumerate(pairs):
+        r, c = divmod(i, columns)
+        sheet[r * 68:r * 68 + 64, c * pair.shape[1]:(c + 1) * pair.shape[1]] = pair
+    return sheet

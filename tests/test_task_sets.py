@@ -1,0 +1,69 @@
+"""data-gen tasks: deterministic, versioned task files whose goals the scripted policy reached."""
+import h5py
+import numpy as np
+import pytest
+
+from data_gen.cli import main as data_gen_main
+from data_gen.task_sets import TaskSetError, load_task_file
+
+TASKS = ["tasks", "--suite", "robosuite", "--instances", "2", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def task_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tasks")
+    assert data_gen_main([*TASKS, "--out", str(out)]) == 0
+    return out
+
+
+def test_the_same_command_gives_identical_instances(task_dir, tmp_path):
+    assert data_gen_main([*TASKS, "--out", str(tmp_path)]) == 0
+    first = load_task_file(str(task_dir / "RobosuitePush-v0.hdf5"))
+    second = load_task_file(str(tmp_path / "RobosuitePush-v0.hdf5"))
+    assert len(first) == len(second) == 2
+    for a, b in zip(first, second):
+        assert a.seed == b.seed
+        np.testing.assert_array_equal(a.initial_state, b.initial_state)
+        np.testing.assert_array_equal(a.goal_state, b.goal_state)
+        np.testing.assert_array_equal(a.goal_image, b.goal_image)
+
+
+def test_goal_images_are_renders_of_the_goal_states_and_goals_differ_from_starts(task_dir):
+    import sim_envs
+
+    env = sim_envs.make("vp2/RobosuitePush-v0")
+    for instance in load_task_file(str(task_dir / "RobosuitePush-v0.hdf5")):
+        env.reset(seed=instance.seed)
+        np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)
+        assert not env.unwrapped.success(instance.goal_state)
+        env.unwrapped.set_state(instance.goal_state)
+        np.testing.assert_array_equal(env.render(), instance.goal_image)
+        assert env.unwrapped.success(instance.goal_state)
+    env.close()
+
+
+def test_a_version_mismatch_is_refused_at_load_time(task_dir, tmp_path):
+    import shutil
+
+    for attribute, value, message in (("task_set_version", 0, "task-set version 0"),
+                                      ("env_id", "vp2/RobosuitePush-v9", "no longer registered")):
+        path = tmp_path / f"{attribute}.hdf5"
+        shutil.copy(task_dir / "RobosuitePush-v0.hdf5", path)
+        with h5py.File(path, "r+") as f:
+            f.attrs[attribute] = value
+        with pytest.raises(TaskSetError, match=message):
+            load_task_file(str(path))
+
+
+def test_unknown_suite_is_one_clear_line(capsys, tmp_path):
+    assert data_gen_main(["tasks", "--suite", "vp3", "--out", str(tmp_path)]) == 2
+    assert "valid choices: vp2, robosuite, robodesk, metaworld" in capsys.readouterr().err
+
+
+def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path):
+    import imageio.v2 as imageio
+
+    out = tmp_path / "tasks.png"
+    assert data_gen_main(["preview", str(task_dir / "RobosuitePush-v0.hdf5"), "--out", str(out), "--scale", "1"]) == 0
+    sheet = imageio.imread(out)
+    assert sheet.shape[0] == 68 and sheet.shape[1] >= 2 * 64
