@@ -6,8 +6,8 @@ from sim_envs.gl_backend import apply_backend
 
 GL_BACKEND = apply_backend()
 
-from sim_envs.registry import ENV_IDS, make, register_all  # noqa: E402
+from sim_envs.registry import CORPUS_ENV_IDS, ENV_IDS, make, register_all  # noqa: E402
 
 register_all()
 
-__all__ = ["ENV_IDS", "GL_BACKEND", "make"]
+__all__ = ["CORPUS_ENV_IDS", "ENV_IDS", "GL_BACKEND", "make"]

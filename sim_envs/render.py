@@ -43,7 +43,7 @@ class FreeCamera:
 class RenderConfig:
     height: int = 64
     width: int = 64
-    camera: str | FreeCamera = "agentview"  # a camera name in the model, or a free camera
+    camera: str | int | FreeCamera = "agentview"  # a camera name or index in the model, or a free camera
     msaa: bool = False
     shadows: bool = False
     reflections: bool = False
@@ -89,15 +89,15 @@ class Renderer:
         _OPEN_RENDERERS.add(self)
 
     @staticmethod
-    def _make_camera(model: mujoco.MjModel, camera: str | FreeCamera) -> mujoco.MjvCamera:
+    def _make_camera(model: mujoco.MjModel, camera: str | int | FreeCamera) -> mujoco.MjvCamera:
         view = mujoco.MjvCamera()
         if isinstance(camera, FreeCamera):
             view.type = mujoco.mjtCamera.mjCAMERA_FREE
             view.distance, view.azimuth, view.elevation = camera.distance, camera.azimuth, camera.elevation
             view.lookat[:] = camera.lookat
             return view
-        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-        if camera_id < 0:
+        camera_id = camera if isinstance(camera, int) else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if not 0 <= camera_id < model.ncam:
             names = [model.camera(i).name for i in range(model.ncam)]
             raise ValueError(f"unknown camera {camera!r}; valid choices: {', '.join(names)}")
         view.type = mujoco.mjtCamera.mjCAMERA_FIXED

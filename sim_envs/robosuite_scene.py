@@ -112,6 +112,21 @@ def _add_scene_elements(xml: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def draw_robot_with_collision_hulls(model: mujoco.MjModel) -> None:
+    """Show the robot's coarse collision geoms (group RENDER_GROUP) in place of its heavy visual meshes."""
+    for geom in range(model.ngeom):
+        body_name = model.body(model.geom_bodyid[geom]).name
+        if not body_name.startswith(("robot0_", "gripper0_", "fixed_mount0_", "mount0_")):
+            continue
+        collision = model.geom_group[geom] == 0
+        model.geom_group[geom] = RENDER_GROUP if collision else HIDDEN_GROUP
+        if collision:
+            name = model.geom(geom).name
+            dark = "finger" in name or "hand" in name
+            model.geom_rgba[geom] = (0.25, 0.25, 0.27, 1.0) if dark else (0.92, 0.92, 0.92, 1.0)
+            model.geom_matid[geom] = -1
+
+
 def build_push_scene(physics_timestep: float) -> PushScene:
     model = mujoco.MjModel.from_xml_string(_add_scene_elements(_robosuite_task_xml()))
     model.opt.timestep = physics_timestep
@@ -122,17 +137,9 @@ def build_push_scene(physics_timestep: float) -> PushScene:
             model.body_gravcomp[body] = 1.0  # the weld positions the hand; the arm should not sag under gravity
     for geom in range(model.ngeom):
         name = model.geom(geom).name
-        body_name = model.body(model.geom_bodyid[geom]).name
-        is_robot = body_name.startswith(("robot0_", "gripper0_", "fixed_mount0_"))
         if name.startswith("robot0_link") and name.endswith("_collision"):
             model.geom_contype[geom] = model.geom_conaffinity[geom] = 0  # the arm never touches the objects
-        if is_robot:
-            collision = model.geom_group[geom] == 0
-            model.geom_group[geom] = RENDER_GROUP if collision else HIDDEN_GROUP
-            if collision:
-                model.geom_rgba[geom] = (0.25, 0.25, 0.27, 1.0) if "finger" in name or "hand" in name else (
-                    0.92, 0.92, 0.92, 1.0)
-                model.geom_matid[geom] = -1
+    draw_robot_with_collision_hulls(model)
     arm_joints = [model.joint(f"robot0_joint{i}") for i in range(1, 8)]
     objects = [model.joint(f"{name}_joint0").qposadr[0] for name, *_ in PUSH_OBJECTS]
     visual_geoms = [model.geom(f"{name}_g0_vis").id for name, *_ in PUSH_OBJECTS]
