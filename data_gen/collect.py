@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+from collections import OrderedDict
 import os
 import shutil
 import sys
@@ -22,7 +23,7 @@ from data_gen.policies import NoiseConfig
 
 RUN_FILE = "run.json"
 # Fields that define a collection's content: a resume must match them exactly.
-CONTENT_FIELDS = ("envs", "policy", "episodes", "steps", "noise", "noise_beta", "seed", "max_attempts")
+CONTENT_FIELDS = ("envs", "policy", "mix", "episodes", "steps", "noise", "noise_beta", "seed", "max_attempts")
 
 
 @dataclass
@@ -32,6 +33,8 @@ class CollectConfig:
     envs: tuple[str, ...] = field(default=("vp2/RobosuitePush-v0",), metadata={
         "flag": "--env", "repeat": True, "help": "env id; repeat --env to alternate several envs episode by episode"})
     policy: str = field(default="scripted", metadata={"help": "scripted, random or biased"})
+    mix: str = field(default="", metadata={
+        "help": "a named mix of envs and policies (e.g. pretrain) instead of --env/--policy"})
     episodes: int = field(default=100, metadata={"help": "trajectories to keep"})
     steps: int = field(default=30, metadata={"help": "actions per trajectory"})
     noise: float = field(default=0.0, metadata={"help": "std of the Gaussian action noise, in action units"})
@@ -56,19 +59,30 @@ def episode_seeds(run_seed: int, index: int, attempt: int) -> tuple[int, int]:
     return int(reset_seed), int(policy_seed)
 
 
-def env_for_episode(envs: tuple[str, ...], index: int) -> str:
-    return envs[index % len(envs)]
+def source_for_episode(config: CollectConfig, index: int) -> tuple[str, str]:
+    """(env id, policy) of one episode slot: --env ids alternate, or the mix draws from its weighted sources."""
+    if config.mix:
+        from data_gen.mixes import resolve_mix, source_for_episode as mix_source
+
+        return mix_source(resolve_mix(config.mix), config.seed, index)
+    return config.envs[index % len(config.envs)], config.policy
 
 
 def validate(config: CollectConfig) -> None:
     import sim_envs
     from data_gen.policies import make_policy
 
-    if not config.envs:
-        raise ValueError("envs: give at least one env id")
-    for env_id in config.envs:
+    if config.mix:
+        from data_gen.mixes import resolve_mix
+
+        sources = [(env_id, policy) for envs, policy, _ in resolve_mix(config.mix) for env_id in envs]
+    else:
+        if not config.envs:
+            raise ValueError("envs: give at least one env id")
+        sources = [(env_id, config.policy) for env_id in config.envs]
+    for env_id, policy in sources:
         sim_envs.registry.check_env_id(env_id)
-        make_policy(config.policy, env_id, NoiseConfig(config.noise, config.noise_beta))
+        make_policy(policy, env_id, NoiseConfig(config.noise, config.noise_beta))
     for name in ("episodes", "steps", "workers", "max_attempts"):
         if getattr(config, name) <= 0:
             raise ValueError(f"{name} must be > 0, got {getattr(config, name)}")
@@ -86,13 +100,20 @@ def validate(config: CollectConfig) -> None:
 
 
 # --- one episode, in whichever process runs it ------------------------------------------------------------------
-_WORKER_ENVS: dict = {}
+_WORKER_ENVS: "OrderedDict[str, object]" = OrderedDict()
+MAX_OPEN_ENVS = 6  # per process: a mixed corpus spans ~100 envs, each with its own scene and GL context
 
 
 def _env(env_id: str):
+    """The process's env for ``env_id``, built once; the least recently used one is closed past MAX_OPEN_ENVS."""
     import sim_envs
 
-    if env_id not in _WORKER_ENVS:
+    if env_id in _WORKER_ENVS:
+        _WORKER_ENVS.move_to_end(env_id)
+    else:
+        if len(_WORKER_ENVS) >= MAX_OPEN_ENVS:
+            _, oldest = _WORKER_ENVS.popitem(last=False)
+            oldest.close()
         _WORKER_ENVS[env_id] = sim_envs.make(env_id)
     return _WORKER_ENVS[env_id]
 
@@ -101,9 +122,9 @@ def collect_episode(config: CollectConfig, index: int) -> dataset.Episode:
     """Run attempts at slot ``index`` until the policy accepts one; the trajectory and its seeds."""
     from data_gen.policies import make_policy
 
-    env_id = env_for_episode(config.envs, index)
+    env_id, policy_name = source_for_episode(config, index)
     env = _env(env_id)
-    policy = make_policy(config.policy, env_id, NoiseConfig(config.noise, config.noise_beta))
+    policy = make_policy(policy_name, env_id, NoiseConfig(config.noise, config.noise_beta))
     for attempt in range(config.max_attempts):
         reset_seed, policy_seed = episode_seeds(config.seed, index, attempt)
         observation, _ = env.reset(seed=reset_seed)
@@ -121,7 +142,8 @@ def collect_episode(config: CollectConfig, index: int) -> dataset.Episode:
             solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
         if policy.accept(env, initial):
             return dataset.Episode(env_id, index, reset_seed, np.stack(actions), np.stack(states), np.stack(images),
-                                   np.stack(observation_states), attempts=attempt + 1, solved=bool(solved))
+                                   np.stack(observation_states), attempts=attempt + 1, solved=bool(solved),
+                                   policy=policy_name)
     raise CollectError(f"episode {index} ({env_id}): the policy rejected all {config.max_attempts} attempts "
                        f"(last reset seed {reset_seed})")
 
@@ -198,11 +220,13 @@ def file_attributes(config: CollectConfig, command_line: str) -> dict:
 
     import sim_envs
 
-    return {
+    env_ids = sorted({source_for_episode(config, i)[0] for i in range(config.episodes)})
+    policies = sorted({source_for_episode(config, i)[1] for i in range(config.episodes)})
+    attributes = {
         "collection": _content(config),
-        "env_ids": list(config.envs),
-        "env_versions": {env_id: env_id.rsplit("-v", 1)[1] for env_id in config.envs},
-        "policy": config.policy,
+        "env_ids": env_ids,
+        "env_versions": {env_id: env_id.rsplit("-v", 1)[1] if "-v" in env_id else "" for env_id in env_ids},
+        "policy": policies[0] if len(policies) == 1 else policies,
         "noise": config.noise,
         "noise_beta": config.noise_beta,
         "seed": config.seed,
@@ -212,6 +236,11 @@ def file_attributes(config: CollectConfig, command_line: str) -> dict:
         "command_line": command_line,
         "created_unix": int(time.time()),
     }
+    if config.mix:
+        from data_gen.mixes import mix_record
+
+        attributes["mix"] = mix_record(config.mix)
+    return attributes
 
 
 def collect(config: CollectConfig, command_line: str | None = None) -> str:
@@ -223,7 +252,8 @@ def collect(config: CollectConfig, command_line: str | None = None) -> str:
         return config.out
     attributes = file_attributes(config, command_line or " ".join(sys.argv))
     done = dataset.finished_indices(parts_dir)
-    todo = [i for i in range(config.episodes) if i not in done]
+    # Grouped by env, so each worker builds few scenes; the content does not depend on the order.
+    todo = sorted((i for i in range(config.episodes) if i not in done), key=lambda i: (source_for_episode(config, i), i))
     failures = _run_episodes(config, parts_dir, todo, already_done=len(done))
     if failures:
         for message in failures:

@@ -41,6 +41,7 @@ class Episode:
     observation_states: np.ndarray  # (T+1, D)
     attempts: int = 1  # episodes tried for this slot before one passed the policy's acceptance test
     solved: bool = False  # the env reported success at some step
+    policy: str = ""
 
 
 def _write_episode_group(group: h5py.Group, episode: Episode) -> None:
@@ -52,7 +53,8 @@ def _write_episode_group(group: h5py.Group, episode: Episode) -> None:
                        compression_opts=4, shuffle=True)
     obs.create_dataset("state", data=episode.observation_states.astype(np.float64))
     group.attrs.update({"env_id": episode.env_id, "index": episode.index, "seed": episode.seed,
-                        "num_samples": frames - 1, "attempts": episode.attempts, "solved": episode.solved})
+                        "num_samples": frames - 1, "attempts": episode.attempts, "solved": episode.solved,
+                        "policy": episode.policy})
 
 
 def _atomic_h5(path: str):

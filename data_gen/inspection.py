@@ -30,18 +30,22 @@ def summarize(path: str, frame_sample: int = 50) -> dict:
         names = dataset.demo_names(f)
         steps = [int(f["data"][n].attrs["num_samples"]) for n in names]
         envs = Counter(str(f["data"][n].attrs["env_id"]) for n in names)
+        policies = Counter(str(f["data"][n].attrs.get("policy", "")) for n in names)
         solved = [bool(f["data"][n].attrs["solved"]) for n in names]
         attempts = [int(f["data"][n].attrs["attempts"]) for n in names]
         sample = names[:: max(1, len(names) // max(1, frame_sample))][:frame_sample]
         frames = np.concatenate([f["data"][n]["obs"]["image"][()] for n in sample]) if sample else np.zeros((0, 1, 1, 3))
-        actions = np.concatenate([f["data"][n]["actions"][()] for n in names]) if names else np.zeros((0, 1))
+        action_arrays = [f["data"][n]["actions"][()] for n in names]
+        action_dims = sorted({a.shape[1] for a in action_arrays})
+        actions = np.concatenate(action_arrays) if len(action_dims) == 1 else np.zeros((0, 1))
         return {
             "file": path,
             "size_mb": os.path.getsize(path) / 2**20,
             "episodes": len(names),
             "steps": {"total": int(sum(steps)), "min": min(steps, default=0), "max": max(steps, default=0)},
             "envs": dict(envs),
-            "policy": attributes.get("policy"),
+            "policies": dict(policies),
+            "mix": attributes.get("mix", {}).get("name", ""),
             "noise": attributes.get("noise"),
             "noise_beta": attributes.get("noise_beta"),
             "seed": attributes.get("seed"),
@@ -53,8 +57,9 @@ def summarize(path: str, frame_sample: int = 50) -> dict:
             "attempts_per_kept_episode": float(np.mean(attempts)) if attempts else 0.0,
             "frame_mean_rgb": frames.reshape(-1, 3).mean(0).round(1).tolist() if len(frames) else [],
             "frame_std": float(frames.std()) if len(frames) else 0.0,
-            "action_mean": actions.mean(0).round(3).tolist() if len(actions) else [],
-            "action_std": actions.std(0).round(3).tolist() if len(actions) else [],
+            "action_dims": action_dims,
+            "action_mean": actions.mean(0).round(3).tolist() if len(actions) else "mixed action sizes",
+            "action_std": actions.std(0).round(3).tolist() if len(actions) else "mixed action sizes",
         }
 
 

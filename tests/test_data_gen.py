@@ -50,7 +50,7 @@ def test_two_workers_write_a_complete_robomimic_style_file(two_worker_run):
         assert len(f["mask"]["train"]) + len(f["mask"]["valid"]) == 4
     summary = summarize(two_worker_run)
     assert summary["episodes"] == 4 and summary["envs"] == {"vp2/RobosuitePush-v0": 4}
-    assert summary["policy"] == "scripted" and summary["noise"] == 0.05 and summary["seed"] == 3
+    assert summary["policies"] == {"scripted": 4} and summary["noise"] == 0.05 and summary["seed"] == 3
     assert "collect" in summary["command_line"]
     assert not os.path.exists(two_worker_run + ".parts")
 
