@@ -1,17 +1,22 @@
 """The RoboDesk scene (the ``robodesk`` package's ``desk.xml``, loaded with plain mujoco) and its arm controller.
 
-Changes to the model, all for speed, none to what the task sees at 64×64:
+Changes to the model, all for speed (``robodesk`` holds the timestep and controller rate):
 - implicit-fast integration at a coarser timestep (the arm's joints are heavily damped position servos, which
   implicit damping keeps stable far beyond the original's 2 ms);
+- fewer collision tests (-12 % of a physics step): the robot's links are not tested against each other and the drawer
+  and slide not against the desk frame; over 30 episodes of random actions in the original model none of these pairs
+  ever touched;
 - gravity compensation through ``body_gravcomp`` on the robot, computed inside ``mj_step``, where the original wrote
   ``qfrc_bias`` into ``qfrc_applied`` from Python before every 2 ms step (the same gravity term, minus Coriolis forces
   that are negligible at these speeds), so physics runs in chunks with no Python in between;
 - the arm and hand are drawn with their collision hulls (~150 vertices a link) instead of their visual meshes
-  (~70k vertices in all), which cost ~20 ms a frame on a software rasteriser; the fingers keep their visual mesh.
+  (~70k vertices in all), which cost ~20 ms a frame on a software rasteriser; the fingers keep their visual mesh;
+- cylinders and spheres (buttons, lights, ball) tessellated with 16 × 8 instead of 28 × 16 facets, the same at 64×64.
 
 The controller is the original's action conversion with its inverse kinematics replaced: dm_control solved the
 end-effector target to 1e-14 with up to 100 Gauss-Newton iterations every 20 ms; for a 1 cm target one damped
-least-squares step from the current joints gives the same joints to second order.
+least-squares step from the current joints gives the same joints to second order (run at the original's 2 ms and
+20 ms, it moves the hand within 0.1 mm of where the original's does per action).
 """
 from __future__ import annotations
 
@@ -32,13 +37,15 @@ ROBOT_INIT_QPOS = np.array([-0.30, -0.4, 0.28, -2.5, 0.13, 1.87, 0.91, 0.01, 0.0
 ROBOT_COLOR = (0.95, 0.99, 0.92, 1.0)  # the visual meshes' colour, given to the hulls drawn in their place
 RENDER_GROUP_ROBOT = 0  # where the robot's drawn geoms go (the original draws groups 0-2)
 HIDDEN_GROUP = 5  # never drawn
+ROBOT_CONTYPE = 2  # a contact bit of the robot's own, so that its links skip testing each other
 
 
 def desk_xml_path() -> str:
     """``assets/desk.xml`` of the installed ``robodesk`` package, found without importing it (it imports ``gym``)."""
     spec = importlib.util.find_spec("robodesk")
     if spec is None or not spec.submodule_search_locations:
-        raise ModuleNotFoundError("the RoboDesk scene needs the robodesk package's assets: pip install --no-deps robodesk==1.0.0")
+        raise ModuleNotFoundError(
+            "the RoboDesk scene needs the robodesk package's assets: pip install --no-deps robodesk==1.0.0")
     return os.path.join(spec.submodule_search_locations[0], "assets", "desk.xml")
 
 
@@ -57,12 +64,23 @@ class DeskScene:
 
 
 def build_desk_scene(physics_timestep: float) -> DeskScene:
-    model = mujoco.MjModel.from_xml_path(desk_xml_path())
+    spec = mujoco.MjSpec.from_file(desk_xml_path())
+    for body in spec.bodies:
+        if body.name.startswith("panda0_"):
+            body.gravcomp = 1.0  # set before compiling: the compiler decides whether gravcomp runs at all
+    for guided in ("drawer", "slide"):  # they run in guides and never touch the desk frame
+        exclude = spec.add_exclude()
+        exclude.bodyname1, exclude.bodyname2 = "desk", guided
+    model = spec.compile()
     model.opt.timestep = physics_timestep
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith("panda0_")]
-    model.body_gravcomp[robot_bodies] = 1.0
+    for geom in range(model.ngeom):
+        if model.geom_bodyid[geom] in robot_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+            # Robot geoms touch everything else but not each other: (2 & 1) | (1 & 2) = 0 between two of them.
+            model.geom_contype[geom], model.geom_conaffinity[geom] = ROBOT_CONTYPE, 1
     _draw_robot_with_hulls(model, set(robot_bodies))
+    model.vis.quality.numslices, model.vis.quality.numstacks = 16, 8  # coarser cylinders and spheres: 6 -> 4 ms a frame
     return DeskScene(
         model=model,
         end_effector_site=model.site(END_EFFECTOR_SITE).id,
@@ -103,22 +121,28 @@ class ArmController:
         model = scene.model
         self._ctrl_low, self._ctrl_high = model.actuator_ctrlrange[:NUM_ROBOT_JOINTS].T.copy()
         self._jac_pos = np.zeros((3, model.nv))
-        self._ik_qpos = np.array([model.jnt_qposadr[model.dof_jntid[dof]] for dof in scene.ik_dofs])
+        ik_joints = model.dof_jntid[scene.ik_dofs]
+        if not (model.jnt_qposadr[ik_joints] == np.arange(6)).all() or not (scene.ik_dofs == np.arange(6)).all():
+            raise ValueError("the arm's IK joints must come first in qpos and qvel, as in desk.xml")
+        self._solution = np.zeros(3)
 
     def joint_targets(self, data: mujoco.MjData, action: np.ndarray) -> np.ndarray:
         """Position-actuator targets for the 9 robot joints; needs kinematics up to date with ``data.qpos``."""
-        model, scene, cfg = self.scene.model, self.scene, self.config
+        cfg, low, high = self.config, self._ctrl_low, self._ctrl_high
         targets = data.qpos[:NUM_ROBOT_JOINTS].copy()
-        mujoco.mj_jacSite(model, data, self._jac_pos, None, scene.end_effector_site)
-        jac = self._jac_pos[:, scene.ik_dofs]  # (3, 6)
-        offset = cfg.end_effector_step_m * action[:3]
-        damped = jac @ jac.T + cfg.ik_damping**2 * np.eye(3)
-        targets[:6] = data.qpos[self._ik_qpos] + jac.T @ np.linalg.solve(damped, offset)
-        wrist_range = self._ctrl_high[6] - self._ctrl_low[6]
-        wrist_delta = (action[3] + 1.0) * wrist_range / 2.0 + self._ctrl_low[6]  # action in [-1, 1] -> ctrlrange
-        targets[6] = np.clip(data.qpos[6] + cfg.wrist_step * wrist_delta, self._ctrl_low[6], self._ctrl_high[6])
-        fingers = (action[4] + 1.0) * (self._ctrl_high[7] - self._ctrl_low[7]) / 2.0 + self._ctrl_low[7]
-        targets[7:9] = fingers
+        mujoco.mj_jacSite(self.scene.model, data, self._jac_pos, None, self.scene.end_effector_site)
+        jac = self._jac_pos[:, :6]  # (3, 6): the end effector's linear velocity per IK joint velocity
+        # Minimum-norm joint step for the target offset: jacᵀ (jac jacᵀ + λ²I)⁻¹ offset.
+        normal = jac @ jac.T
+        normal.flat[::4] += cfg.ik_damping**2
+        mujoco.mju_cholFactor(normal, 0.0)
+        mujoco.mju_cholSolve(self._solution, normal, cfg.end_effector_step_m * action[:3])
+        targets[:6] += jac.T @ self._solution
+        # The wrist: action[3] mapped from [-1, 1] onto its control range, a share of that added to where it is.
+        wrist_delta = (action[3] + 1.0) * (high[6] - low[6]) / 2.0 + low[6]
+        targets[6] = min(max(targets[6] + cfg.wrist_step * wrist_delta, low[6]), high[6])
+        # The fingers: action[4] mapped from [-1, 1] onto their control range, as an absolute target.
+        targets[7:9] = (action[4] + 1.0) * (high[7] - low[7]) / 2.0 + low[7]
         return targets
 
 

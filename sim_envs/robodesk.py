@@ -1,0 +1,208 @@
+"""``vp2/RoboDesk-*-v0``: the seven RoboDesk tasks of VP² (Franka Panda at a desk with a slide, a drawer, three buttons
+and three blocks), on the ``robodesk`` package's ``desk.xml`` driven by plain mujoco.
+
+Dynamics, chosen for speed; the end effector still moves as far, and the same way, per action as the original's:
+- the original: 50 control updates per action (dm_control IK to a target 1 cm × action[:3] from the hand, then 10
+  physics steps of 2 ms), 1 s of simulated time; ~20-100 ms of physics and ~0.4-0.9 s of rendering (shadows, MSAA and
+  the full visual meshes on a software rasteriser) per action;
+- ours: the same 1 s per action as 20 control updates of 50 ms, each one damped least-squares IK step (see
+  ``robodesk_scene``) followed by 2 implicit-fast physics steps of 25 ms: ~4 ms of physics and ~4 ms of rendering.
+  25 ms is the coarsest timestep at which contacts stay firm enough (MuJoCo softens every constraint to a time
+  constant of at least 2 timesteps): at 40 ms a pressed button no longer lights and a pushed block is flung off the
+  desk, while at 25 ms scripted button presses, slide pushes and block pushes end as at 2 ms (the light on, the slide
+  and the block within 1 cm);
+- slower updates let the servos close more of the gap between them, so the per-update steps are scaled up to give
+  the original's displacement: 10.37 mm (not 10 mm) of end-effector target and 2.114 % (not 2 %) of the wrist range.
+  From the same start (``benchmarks/bench_robodesk.py``) an action moves the hand within 2 mm of where the
+  original's does, e.g. (1, 0, 0) by 0.082 m in both and (0, 0, -1) by 0.086 m in the original and 0.085 m in
+  ours; action[3] = 1 turns the wrist by 0.640 rad in both;
+- images: the protocol's free camera at 120×120, cropped and Lanczos-resized to 64×64, with the renderer's defaults
+  (no MSAA or shadows: shadows alone cost 30+ ms a frame here); the original's frames look brighter for it.
+
+Success comes from simulator state as the VP² protocol states it, with RoboDesk's two bugs fixed: the blocks' reset
+positions are stored as copies (the original kept views into live data, so "did not move" always held) and the
+observation holds object positions (the original's ``qpos_objects`` returned velocities).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from PIL import Image
+
+from sim_envs.base import VP2Env, check_state_size, get_physics_state, physics_state_size, set_physics_state
+from sim_envs.render import FreeCamera, RenderConfig, Renderer
+from sim_envs.robodesk_scene import (
+    ARTICULATIONS,
+    BLOCKS,
+    NUM_ROBOT_JOINTS,
+    ROBOT_INIT_QPOS,
+    ArmController,
+    ArmControllerConfig,
+    build_desk_scene,
+    update_kinematics,
+)
+
+TASKS = ("push_red", "push_green", "push_blue", "open_slide", "open_drawer", "upright_block_off_table",
+         "flat_block_off_table")
+SLIDE_OPEN_QPOS = 0.55  # success: slide_joint above this
+DRAWER_OPEN_QPOS = -0.2  # success: drawer_joint below this
+LIGHT_ON_QPOS = -0.00453  # success: {color}_light below this (the button pressed nearly to its 5 mm stop)
+OFF_TABLE_Z = 0.6  # success: block below this height (the desk top is at 0.76)
+STAY_PUT_M = 0.01  # ... and the two other blocks within this distance of where they were at reset
+
+# Reset offsets as the original draws them: (joint, qpos index within the joint, scale, constant) adds
+# scale × U[0, 1) + constant, drawn in this order.
+RESET_OFFSETS = (
+    ("drawer_joint", 0, -0.10, 0.0),
+    ("slide_joint", 0, 0.20, 0.0),
+    ("flat_block", 0, 0.30, 0.0),
+    ("flat_block", 1, 0.07, 0.0),
+    ("ball", 0, 0.48, 0.0),
+    ("ball", 1, 0.08, 0.0),
+    ("upright_block", 0, 0.30, 0.05),
+    ("upright_block", 1, 0.05, 0.0),
+)
+
+# The observation 'state' vector, in order.
+STATE_LAYOUT = (
+    ("end_effector_pos", 3),
+    ("robot_qpos", NUM_ROBOT_JOINTS),  # seven arm joints, two fingers
+    ("articulation_qpos", len(ARTICULATIONS)),  # drawer, slide, red / green / blue light
+    *((f"{block}_pose", 7) for block in BLOCKS),  # position, then orientation quaternion (w, x, y, z)
+)
+STATE_DIM = sum(size for _, size in STATE_LAYOUT)
+
+PROTOCOL_CAMERA = FreeCamera(distance=1.8, azimuth=90.0, elevation=-60.0, lookat=(0.0, 0.535, 1.1))
+
+
+@dataclass(frozen=True)
+class RoboDeskConfig:
+    physics_timestep: float = 0.025
+    physics_steps_per_control: int = 2
+    control_updates_per_action: int = 20  # × 2 × 25 ms = 1 s of simulated time per action, as the original
+    controller: ArmControllerConfig = field(  # calibrated against the original's displacement, see the docstring
+        default_factory=lambda: ArmControllerConfig(end_effector_step_m=0.01037, wrist_step=0.02114))
+    init_joint_noise: float = 0.15  # × U[ctrl range] added to the robot's initial joints
+    render: RenderConfig = field(default_factory=lambda: RenderConfig(height=120, width=120, camera=PROTOCOL_CAMERA))
+    crop_box: tuple[float, float, float, float] = (16.75, 25.0, 105.0, 88.75)  # of the 120×120 render
+    image_size: int = 64
+
+
+class RoboDeskEnv(VP2Env):
+    """One RoboDesk task; 5-D action: end-effector xyz delta, wrist rotation, gripper (-1 closed, 1 open)."""
+
+    def __init__(self, task: str, config: RoboDeskConfig | None = None, render_mode: str | None = "rgb_array"):
+        if task not in TASKS:
+            raise ValueError(f"unknown RoboDesk task {task!r}; valid tasks: {', '.join(TASKS)}")
+        self.task = task
+        self.config = config or RoboDeskConfig()
+        self.scene = build_desk_scene(self.config.physics_timestep)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        super().__init__(action_dim=5, state_dim=STATE_DIM, image_size=self.config.image_size, render_mode=render_mode)
+        self._controller = ArmController(self.scene, self.config.controller)
+        self._physics_size = physics_state_size(self.model)
+        self._renderer = Renderer(self.model, self.config.render)
+        self._reset_block_positions = np.zeros((len(BLOCKS), 3))
+        self._state_name = f"RoboDesk {task}"
+
+    # --- simulator readouts ---------------------------------------------------------------------------------------
+    def _reset_task(self, rng: np.random.Generator) -> None:
+        model, data, cfg = self.model, self.data, self.config
+        mujoco.mj_resetData(model, data)
+        for joint, index, scale, constant in RESET_OFFSETS:
+            data.qpos[self.scene.qpos_address(joint) + index] += scale * rng.random() + constant
+        low, high = model.actuator_ctrlrange[:NUM_ROBOT_JOINTS].T
+        data.qpos[:NUM_ROBOT_JOINTS] = ROBOT_INIT_QPOS + cfg.init_joint_noise * rng.uniform(low, high)
+        data.ctrl[:NUM_ROBOT_JOINTS] = data.qpos[:NUM_ROBOT_JOINTS]  # hold still until the first action
+        mujoco.mj_forward(model, data)
+        self._reset_block_positions = data.xpos[self.scene.block_body_ids].copy()  # a copy, not a view
+
+    def _apply_action(self, action: np.ndarray) -> None:
+        model, data, cfg = self.model, self.data, self.config
+        for _ in range(cfg.control_updates_per_action):
+            update_kinematics(model, data)
+            data.ctrl[:NUM_ROBOT_JOINTS] = self._controller.joint_targets(data, action)
+            mujoco.mj_step(model, data, cfg.physics_steps_per_control)
+        mujoco.mj_forward(model, data)  # readouts and frames describe the state after the action
+
+    def _render_frame(self) -> np.ndarray:
+        cfg = self.config
+        frame = Image.fromarray(self._renderer.render(self.data)).crop(cfg.crop_box)
+        return np.asarray(frame.resize((cfg.image_size, cfg.image_size), Image.Resampling.LANCZOS))
+
+    def end_effector_position(self) -> np.ndarray:
+        return self.data.site_xpos[self.scene.end_effector_site].copy()
+
+    def block_positions(self) -> np.ndarray:
+        """(3, 3) current positions of ball, upright block, flat block."""
+        return self.data.xpos[self.scene.block_body_ids].copy()
+
+    @property
+    def reset_block_positions(self) -> np.ndarray:
+        """(3, 3) the blocks' positions at reset, against which "did not move" is judged."""
+        return self._reset_block_positions.copy()
+
+    def _observation_state(self) -> np.ndarray:
+        """See ``STATE_LAYOUT``: end-effector position, robot joints, articulations, block poses; all positions."""
+        qpos = self.data.qpos
+        poses = [qpos[address:address + 7] for address in self.scene.block_qpos_addresses]
+        return np.concatenate([self.end_effector_position(), qpos[:NUM_ROBOT_JOINTS],
+                               qpos[self.scene.articulation_qpos_addresses], *poses])
+
+    def get_state(self) -> np.ndarray:
+        """MuJoCo's integration state, then the blocks' reset positions (success depends on them)."""
+        return np.concatenate([get_physics_state(self.model, self.data), self._reset_block_positions.ravel()])
+
+    def set_state(self, state: np.ndarray) -> None:
+        state = check_state_size(state, self._physics_size + 3 * len(BLOCKS), self._state_name)
+        self._reset_block_positions = state[self._physics_size:].reshape(len(BLOCKS), 3).copy()
+        set_physics_state(self.model, self.data, state[:self._physics_size])
+        self._frame = None
+
+    # --- task logic -----------------------------------------------------------------------------------------------
+    def _joint_qpos(self, joint: str) -> float:
+        return float(self.data.qpos[self.scene.qpos_address(joint)])
+
+    def _block_height(self, block: str) -> float:
+        return float(self.data.qpos[self.scene.block_qpos_addresses[BLOCKS.index(block)] + 2])
+
+    def _others_moved(self, block: str) -> np.ndarray:
+        """(2,) how far each of the other two blocks is from its reset position, in metres."""
+        moved = np.linalg.norm(self.block_positions() - self._reset_block_positions, axis=1)
+        return np.delete(moved, BLOCKS.index(block))
+
+    def score(self, goal_state: np.ndarray | None = None) -> float:
+        """Distance to solved from simulator state, 0 once solved; the goal is ignored (tasks are their condition).
+
+        open_slide: metres the slide still has to open; open_drawer: metres the drawer still has to open;
+        push_{color}: metres the light still has to sink; {block}_off_table: metres the block is above 0.6 m plus
+        the metres by which the other two blocks have moved beyond 1 cm.
+        """
+        if self.task == "open_slide":
+            return max(0.0, SLIDE_OPEN_QPOS - self._joint_qpos("slide_joint"))
+        if self.task == "open_drawer":
+            return max(0.0, self._joint_qpos("drawer_joint") - DRAWER_OPEN_QPOS)
+        if self.task.startswith("push_"):
+            return max(0.0, self._joint_qpos(f"{self.task.removeprefix('push_')}_light") - LIGHT_ON_QPOS)
+        block = self.task.removesuffix("_off_table")
+        overshoot = np.maximum(0.0, self._others_moved(block) - STAY_PUT_M).sum()
+        return max(0.0, self._block_height(block) - OFF_TABLE_Z) + float(overshoot)
+
+    def success(self, goal_state: np.ndarray | None = None) -> bool:
+        """The task's success condition from the VP² protocol; the goal is ignored."""
+        if self.task == "open_slide":
+            return self._joint_qpos("slide_joint") > SLIDE_OPEN_QPOS
+        if self.task == "open_drawer":
+            return self._joint_qpos("drawer_joint") < DRAWER_OPEN_QPOS
+        if self.task.startswith("push_"):
+            return self._joint_qpos(f"{self.task.removeprefix('push_')}_light") < LIGHT_ON_QPOS
+        block = self.task.removesuffix("_off_table")
+        return self._block_height(block) < OFF_TABLE_Z and bool((self._others_moved(block) < STAY_PUT_M).all())
+
+    def close(self) -> None:
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,133 @@
+"""RoboDesk envs: success read from simulator state, the protocol's two bug fixes, exact state restore, real frames."""
+import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim_envs.robodesk import BLOCKS, STATE_DIM, STATE_LAYOUT, TASKS, RoboDeskEnv
+
+
+@pytest.fixture(scope="module")
+def envs():
+    made = {task: RoboDeskEnv(task) for task in TASKS}
+    yield made
+    for env in made.values():
+        env.close()
+
+
+def _set_joint(env: RoboDeskEnv, joint: str, value: float) -> None:
+    env.data.qpos[env.scene.qpos_address(joint)] = value
+    mujoco.mj_forward(env.model, env.data)
+
+
+def _move_block(env: RoboDeskEnv, block: str, offset) -> None:
+    address = env.scene.block_qpos_addresses[BLOCKS.index(block)]
+    env.data.qpos[address:address + 3] += offset
+    mujoco.mj_forward(env.model, env.data)
+
+
+def _solve(env: RoboDeskEnv) -> None:
+    """Put the simulator into a configuration that solves the env's task."""
+    task = env.task
+    if task == "open_slide":
+        _set_joint(env, "slide_joint", 0.58)
+    elif task == "open_drawer":
+        _set_joint(env, "drawer_joint", -0.25)
+    elif task.startswith("push_"):
+        color = task.removeprefix("push_")
+        _set_joint(env, f"{color}_button", -0.0049)
+        _set_joint(env, f"{color}_light", -0.0049)
+    else:
+        block = task.removesuffix("_off_table")
+        _move_block(env, block, (0.0, -0.5, 0.6 - env.block_positions()[BLOCKS.index(block)][2] - 0.2))
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_success_false_at_reset_true_when_solved(envs, task):
+    env = envs[task]
+    env.reset(seed=1)
+    assert not env.success()
+    assert env.score() > 0.0
+    _solve(env)
+    assert env.success()
+    assert env.score() == 0.0
+
+
+@pytest.mark.parametrize("task", ["upright_block_off_table", "flat_block_off_table"])
+def test_block_off_table_fails_if_another_block_moved(envs, task):
+    env = envs[task]
+    env.reset(seed=2)
+    _solve(env)
+    other = next(b for b in BLOCKS if b != task.removesuffix("_off_table"))
+    _move_block(env, other, (0.05, 0.0, 0.0))
+    assert not env.success()
+    assert env.score() == pytest.approx(0.04)
+
+
+def test_reset_positions_are_copies(envs):
+    env = envs["upright_block_off_table"]
+    env.reset(seed=3)
+    at_reset = env.reset_block_positions
+    assert not np.shares_memory(env._reset_block_positions, env.data.xpos)
+    _move_block(env, "ball", (0.1, 0.0, 0.0))
+    np.testing.assert_array_equal(env.reset_block_positions, at_reset)
+    assert not np.allclose(env.block_positions(), at_reset)
+
+
+def test_observation_state_holds_positions_not_velocities(envs):
+    env = envs["open_slide"]
+    env.reset(seed=4)
+    for block in BLOCKS:
+        env.data.qvel[env.model.joint(block).dofadr[0]] = 0.3  # moving blocks: a velocity reader would show this
+    observation = env._observation()
+    state, offsets = observation["state"], np.cumsum([0] + [size for _, size in STATE_LAYOUT])
+    layout = {name: state[start:start + size] for (name, size), start in zip(STATE_LAYOUT, offsets)}
+    assert state.shape == (STATE_DIM,)
+    np.testing.assert_array_equal(layout["end_effector_pos"], env.end_effector_position())
+    for index, block in enumerate(BLOCKS):
+        np.testing.assert_array_equal(layout[f"{block}_pose"][:3], env.block_positions()[index])
+        assert layout[f"{block}_pose"][2] > 0.7  # resting on the desk top (z ≈ 0.76); a velocity would read 0 or 0.3
+
+
+def test_unknown_task_names_valid_tasks():
+    with pytest.raises(ValueError, match="open_slide"):
+        RoboDeskEnv("stack")
+
+
+def test_frame_is_upright_and_not_blank(envs):
+    env = envs["open_slide"]
+    image = env.reset(seed=0)[0]["image"]
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8
+    assert image.std() > 10
+    # The teal bin stands at the desk's front right, so it must show in the bottom right of the picture.
+    teal = (image[..., 0] < 60) & (image[..., 1] > 100) & (image[..., 2] > 100)
+    rows, cols = np.nonzero(teal)
+    assert teal.sum() > 20 and rows.mean() > 40 and cols.mean() > 32
+
+
+def test_set_state_restores_next_state_and_frame(envs):
+    env = envs["push_green"]
+    env.reset(seed=5)
+    env.step(np.array([0.4, -0.3, -0.5, 0.2, 0.5]))
+    saved, frame_then = env.get_state(), env.render()
+    action = np.array([-0.6, 0.5, 0.2, -0.4, -1.0])
+    expected_observation = env.step(action)[0]
+    expected_state = env.get_state()
+    env.reset(seed=6)
+    env.set_state(saved)
+    np.testing.assert_array_equal(env.render(), frame_then)
+    observation = env.step(action)[0]
+    np.testing.assert_array_equal(env.get_state(), expected_state)
+    np.testing.assert_array_equal(observation["image"], expected_observation["image"])
+    np.testing.assert_array_equal(observation["state"], expected_observation["state"])
+
+
+def test_reset_is_seeded_by_np_random_only(envs):
+    env = envs["open_drawer"]
+    np.random.seed(0)
+    first = env.reset(seed=7)[0]["state"]
+    np.random.seed(1)
+    second = env.reset(seed=7)[0]["state"]
+    np.testing.assert_array_equal(first, second)
+    assert not np.array_equal(first, env.reset(seed=8)[0]["state"])
