@@ -1,0 +1,238 @@
+"""``vp2/MetaWorld-*-v0``: Meta-World v3 push and button-press tasks behind the VP² interface.
+
+Meta-World's own env class builds the scene and places objects and goals (its ``reset_model``), and judges success
+(its ``evaluate_state``); this module drives the physics and renders. Choices, documented here because they differ from
+running Meta-World directly:
+- randomisation: Meta-World draws its object/goal vector from its own ``np_random`` when ``seeded_rand_vec`` is on and
+  ``_freeze_rand_vec`` is off; we hand it the generator of our ``reset(seed=)``, so the seed alone fixes the episode
+  (the model element its reset moves is put back first, so the previous episode leaves no trace);
+- action repeat 10: one action holds Meta-World's action for 10 of its steps (each: the hand's mocap target moves by
+  0.01 m × action[:3], fingers get ±action[3], 5 physics steps of 2.5 ms), so one action is 0.125 s and moves the
+  target up to 0.1 m. Meta-World's scripted experts then push a puck or press a button within the protocol's 15 steps;
+- the physics is stepped here, exactly as Meta-World's ``step`` does it (same mocap update, controls, ``mj_step`` and
+  ``mj_forward``: bit-identical, see the tests), without its per-step observation and reward bookkeeping;
+- camera: a free camera at the table's right side, 35° down, that sees the hand (also 0.1 m above a top-down
+  button), the objects and the goal region of all five tasks. Meta-World's ``corner*`` cameras render upside down;
+- the push goal is a site (a marker), and sites are never rendered, so goals are given by goal images, as in VP²;
+- success is Meta-World's: its button targets lie 0.3-1.3 cm past the end of the button joint's range (0.06 m of
+  travel), so a press succeeds only when the hand drives the button into its soft joint limit, as the experts do;
+- the renderer draws a copy of the model whose visual meshes are simplified (vertices merged on a 5 mm grid, a third
+  of a pixel at 64×64): on a software rasteriser the Sawyer's 67K triangles cost ~9 ms of a ~10.5 ms frame, the
+  merged 24K ~3 ms of ~4.5 ms, and frames differ by 0.2/255 on average (a few edge pixels). Physics keeps
+  Meta-World's model untouched.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from metaworld.env_dict import ALL_V3_ENVIRONMENTS
+
+from sim_envs.base import (PHYSICS_STATE, VP2Env, check_state_size, get_physics_state, physics_state_size,
+                           set_physics_state)
+from sim_envs.render import FreeCamera, RenderConfig, Renderer
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """What differs between the tasks: how success is measured and which model element Meta-World's reset moves."""
+
+    success_distance_m: float  # Meta-World's threshold on its obj_to_target (copied from each evaluate_state)
+    object_joint: str  # the puck's free joint (its position is read) or the button's slide joint (its displacement)
+    moved_element: tuple[str, str]  # ("site" | "body", name) whose model position reset_model writes
+
+
+TASKS: dict[str, TaskSpec] = {
+    "push-v3": TaskSpec(0.05, "objjoint", ("site", "goal")),
+    "push-wall-v3": TaskSpec(0.07, "objjoint", ("site", "goal")),
+    "button-press-v3": TaskSpec(0.02, "btnbox_joint", ("body", "box")),
+    "button-press-topdown-v3": TaskSpec(0.024, "btnbox_joint", ("body", "box")),
+    "button-press-wall-v3": TaskSpec(0.03, "btnbox_joint", ("body", "box")),
+}
+
+HAND_QUAT = np.array([1.0, 0.0, 1.0, 0.0])  # Meta-World holds the hand's mocap at this orientation
+OBSERVATION_STATE_DIM = 10
+
+
+@dataclass(frozen=True)
+class MetaWorldConfig:
+    action_repeat: int = 10  # Meta-World steps per env step
+    render_mesh_grid_m: float | None = 0.005  # vertex-merging grid for the rendered meshes; None draws them as loaded
+    render: RenderConfig = field(
+        default_factory=lambda: RenderConfig(camera=FreeCamera(distance=1.2, azimuth=170.0, elevation=-35.0,
+                                                               lookat=(0.0, 0.66, 0.16)))
+    )
+
+
+def check_task(task: str) -> TaskSpec:
+    if task not in TASKS:
+        raise ValueError(f"unknown Meta-World task {task!r}; valid choices: {', '.join(TASKS)}")
+    return TASKS[task]
+
+
+def merge_vertices_on_grid(vertices: np.ndarray, faces: np.ndarray, grid_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex clustering: every vertex moves to the first vertex of its grid cell; collapsed and repeated faces go.
+
+    Returns the indices of the kept faces and their new vertex triples (indices into the unchanged vertex array).
+    """
+    cells = np.floor(vertices / grid_m).astype(np.int64)
+    _, first_in_cell, cell_of_vertex = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+    merged = first_in_cell[cell_of_vertex.ravel()][faces]  # (F, 3)
+    kept = np.flatnonzero((merged[:, 0] != merged[:, 1]) & (merged[:, 1] != merged[:, 2])
+                          & (merged[:, 0] != merged[:, 2]))
+    _, first_copy = np.unique(np.sort(merged[kept], axis=1), axis=0, return_index=True)
+    kept = kept[np.sort(first_copy)]
+    return kept, merged[kept]
+
+
+def simplified_visual_model(model: mujoco.MjModel, grid_m: float, min_faces: int = 500) -> mujoco.MjModel:
+    """A copy of ``model`` whose meshes of ``min_faces`` or more triangles are vertex-clustered, for rendering only.
+
+    The GL context uploads each mesh's first ``mesh_facenum`` faces, so the kept faces are written to the front of the
+    mesh's face block (with their normal and texture-coordinate indices) and the count is lowered.
+    """
+    model = copy.copy(model)
+    for mesh in range(model.nmesh):
+        face_count, face_start = model.mesh_facenum[mesh], model.mesh_faceadr[mesh]
+        if face_count < min_faces:
+            continue
+        block = slice(face_start, face_start + face_count)
+        vertex_start = model.mesh_vertadr[mesh]
+        vertices = model.mesh_vert[vertex_start:vertex_start + model.mesh_vertnum[mesh]]
+        kept, faces = merge_vertices_on_grid(vertices, model.mesh_face[block], grid_m)
+        front = slice(face_start, face_start + len(kept))
+        normals = model.mesh_facenormal[block][kept]
+        model.mesh_face[front], model.mesh_facenormal[front] = faces, normals
+        if model.mesh_texcoordadr[mesh] >= 0:
+            model.mesh_facetexcoord[front] = model.mesh_facetexcoord[block][kept]
+        model.mesh_facenum[mesh] = len(kept)
+    return model
+
+
+class MetaWorldEnv(VP2Env):
+    """Sawyer arm, hand position control through a mocap weld, one Meta-World v3 task."""
+
+    def __init__(self, task: str, config: MetaWorldConfig | None = None, render_mode: str | None = "rgb_array"):
+        self.task = task
+        self.task_spec = check_task(task)
+        self.config = config or MetaWorldConfig()
+        if self.config.action_repeat < 1:
+            raise ValueError(f"action_repeat must be at least 1, got {self.config.action_repeat}")
+        self.metaworld = ALL_V3_ENVIRONMENTS[task]()  # render_mode None: Meta-World never makes a GL context
+        # Its env_dict constructors unfreeze the rand vec and mark the task set (evaluate_state needs no Task object);
+        # its seeded_rand_vec switch draws that vector from np_random (ours, set on reset), not the global np.random.
+        self.metaworld._freeze_rand_vec = False
+        self.metaworld.seeded_rand_vec = True
+        self.metaworld._set_task_called = True
+        self.model, self.data = self.metaworld.model, self.metaworld.data
+        super().__init__(action_dim=4, state_dim=OBSERVATION_STATE_DIM, render_mode=render_mode)
+        kind, name = self.task_spec.moved_element
+        self._moved_position = self.model.site(name).pos if kind == "site" else self.model.body(name).pos  # a view
+        self._moved_position_at_load = self._moved_position.copy()
+        self._mocap_id = self.model.body_mocapid[self.model.body("mocap").id]
+        joint = self.model.joint(self.task_spec.object_joint)
+        width = 3 if self.model.jnt_type[joint.id] == mujoco.mjtJoint.mjJNT_FREE else 1  # free: position of 7
+        self._object_qpos = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + width)
+        self._physics_size = physics_state_size(self.model)
+        # physics, then target (3), object start (3), moved element position (3), rand vec
+        self._state_size = self._physics_size + 9 + self.metaworld._random_reset_space.low.size
+        render_model = self.model if self.config.render_mesh_grid_m is None else simplified_visual_model(
+            self.model, self.config.render_mesh_grid_m)
+        self._renderer = Renderer(render_model, self.config.render)
+        self._reset_task(np.random.default_rng(0))  # so that set_state, score and success work before any reset
+
+    # --- simulator readouts ---------------------------------------------------------------------------------------
+    def _reset_task(self, rng: np.random.Generator) -> None:
+        """Meta-World's own reset (the hand settles for 50 of its steps, then object and goal are placed), from rng."""
+        self._moved_position[:] = self._moved_position_at_load  # the reset must not depend on the previous episode
+        self.metaworld.np_random = rng
+        mujoco.mj_resetData(self.model, self.data)
+        self.metaworld.reset_model()
+        self.data.time = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def _apply_action(self, action: np.ndarray) -> None:
+        """Meta-World's ``step`` physics, ``action_repeat`` times: move the mocap target, set the fingers, 5 steps.
+
+        Its ``step`` ends with ``mj_forward``, which also replaces the solver's warm start, so we call it too: the
+        trajectory is then Meta-World's to the last bit, and readouts and frames describe the state after the action.
+        """
+        mw, model, data = self.metaworld, self.model, self.data
+        delta = action[:3] * mw.action_scale
+        for _ in range(self.config.action_repeat):
+            target = data.mocap_pos[self._mocap_id] + delta
+            data.mocap_pos[self._mocap_id] = np.clip(target, mw.mocap_low, mw.mocap_high)
+            data.mocap_quat[self._mocap_id] = HAND_QUAT
+            data.ctrl[:] = (action[3], -action[3])
+            mujoco.mj_step(model, data, nstep=mw.frame_skip)
+            mujoco.mj_forward(model, data)
+
+    def _render_frame(self) -> np.ndarray:
+        return self._renderer.render(self.data)
+
+    def _observation_state(self) -> np.ndarray:
+        """Hand position (3), gripper opening in [0, 1] (1), object position (3: puck, or button tip), goal (3)."""
+        return np.concatenate([self.metaworld._get_curr_obs_combined_no_goal()[:7], self.metaworld._target_pos])
+
+    def metaworld_observation(self) -> np.ndarray:
+        """Meta-World's 39-D observation with the goal visible, as its scripted expert policies read it."""
+        current = self.metaworld._get_curr_obs_combined_no_goal()
+        return np.concatenate([current, current, self.metaworld._target_pos])
+
+    def get_state(self) -> np.ndarray:
+        """Physics, then what Meta-World's reset decided: target, object start, moved element position, rand vec."""
+        mw = self.metaworld
+        return np.concatenate([get_physics_state(self.model, self.data), mw._target_pos, mw.obj_init_pos,
+                               self._moved_position, mw._last_rand_vec]).astype(np.float64)
+
+    def set_state(self, state: np.ndarray) -> None:
+        state = check_state_size(state, self._state_size, f"MetaWorld {self.task}")
+        mw, task_part = self.metaworld, state[self._physics_size:]
+        mw._target_pos, mw.obj_init_pos = task_part[0:3].copy(), task_part[3:6].copy()
+        self._moved_position[:] = task_part[6:9]
+        mw._last_rand_vec = task_part[9:].copy()
+        physics = np.ascontiguousarray(state[:self._physics_size])
+        set_physics_state(self.model, self.data, physics)
+        # That mj_forward re-solved the warm start (qacc_warmstart, part of the state) from the saved one; restore it,
+        # so the next step starts from exactly the saved state, as it would have without the save.
+        mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
+        self._frame = None
+
+    # --- task logic -----------------------------------------------------------------------------------------------
+    def _metaworld_info(self) -> dict:
+        """Meta-World's ``evaluate_state`` on its observation of the current state, as its ``step`` computes it."""
+        mw = self.metaworld
+        space = mw.sawyer_observation_space
+        observation = np.clip(self.metaworld_observation(), space.low, space.high)
+        return mw.evaluate_state(observation, np.zeros(4))[1]
+
+    def object_position(self, state: np.ndarray | None = None) -> np.ndarray:
+        """The puck's position (3) or the button joint's displacement (1), of the simulation or of a saved state."""
+        qpos = self.data.qpos if state is None else state[1:1 + self.model.nq]  # the state vector starts with time
+        return qpos[self._object_qpos].copy()
+
+    def score(self, goal_state: np.ndarray | None = None) -> float:
+        """Metres left to go, never negative.
+
+        Without a goal state: Meta-World's obj_to_target (puck to its goal, or the button tip's distance along its
+        travel to Meta-World's target, the hole site). With one: the 3-D distance between the puck and the goal
+        state's puck, or the difference between the button joint's displacement and the goal state's.
+        """
+        if goal_state is None:
+            return float(self._metaworld_info()["obj_to_target"])
+        goal = check_state_size(goal_state, self._state_size, f"MetaWorld {self.task}")
+        return float(np.linalg.norm(self.object_position() - self.object_position(goal)))
+
+    def success(self, goal_state: np.ndarray | None = None) -> bool:
+        """Meta-World's criterion (``evaluate_state``'s info['success']); against a goal state, its threshold."""
+        if goal_state is None:
+            return bool(self._metaworld_info()["success"])
+        return self.score(goal_state) <= self.task_spec.success_distance_m
+
+    def close(self) -> None:
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.metaworld.close()
