@@ -1,0 +1,77 @@
+"""``adaworld-robot``: train the latent action autoencoder and the world models, adapt them, roll them out."""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import MISSING, fields
+
+from adaworld_robot.checkpoints import CheckpointError
+from adaworld_robot.data import DataError
+from adaworld_robot.recipes import AdaptRun, LAMRun, RolloutRun, WorldModelRun
+from adaworld_robot.train import TrainConfig, TrainingError
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides: dict | None = None) -> None:
+    """One option per dataclass field, help from the field's metadata. (sim_envs.cli has the simulator-side twin;
+    this package imports no simulator package.)"""
+    overrides = overrides or {}
+    for f in fields(config_type):
+        default = overrides.get(f.name, f.default if f.default_factory is MISSING else f.default_factory())
+        flag = "--" + f.name.replace("_", "-")
+        help_text = f.metadata.get("help", "")
+        if isinstance(default, bool):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=help_text)
+        elif isinstance(default, tuple):
+            parser.add_argument(flag, nargs="+", default=list(default), help=help_text, required=not default)
+        else:
+            parser.add_argument(flag, type=type(default), default=default, help=f"{help_text} (default: {default})")
+
+
+def config_from_arguments(config_type, args: argparse.Namespace):
+    return config_type(**{f.name: tuple(v) if isinstance(v := getattr(args, f.name), list) else v
+                          for f in fields(config_type)})
+
+
+COMMANDS = {
+    "train-lam": (LAMRun, "train the latent action autoencoder on video", {"steps": 3000}),
+    "train-wm": (WorldModelRun, "pretrain a world model on LAM-labelled video (or --action-agnostic)", {"steps": 4000}),
+    "adapt": (AdaptRun, "adapt a world model to raw robot actions (MLP fit, then brief finetuning)",
+              {"steps": 1000, "batch_size": 32, "learning_rate": 5e-4, "warmup_steps": 50}),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="adaworld-robot", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    for name, (run_type, help_text, train_defaults) in COMMANDS.items():
+        sub = commands.add_parser(name, help=help_text, description=help_text)
+        add_config_arguments(sub, run_type)
+        add_config_arguments(sub.add_argument_group("training"), TrainConfig, train_defaults)
+    rollout = commands.add_parser("rollout", help="GIF of real vs predicted frames for a dataset clip")
+    add_config_arguments(rollout, RolloutRun)
+    args = parser.parse_args(argv)
+    try:
+        from adaworld_robot import recipes
+
+        if args.command == "rollout":
+            for name, value in recipes.rollout_gif(config_from_arguments(RolloutRun, args)).items():
+                print(f"{name:18s} {value:.2f}")
+            return 0
+        run_type = COMMANDS[args.command][0]
+        run, train = config_from_arguments(run_type, args), config_from_arguments(TrainConfig, args)
+        recipe = {"train-lam": recipes.train_lam, "train-wm": recipes.train_world_model,
+                  "adapt": recipes.adapt}[args.command]
+        history = recipe(run, train)
+        if history:
+            print(f"finished at step {history[-1]['step']}: loss {history[-1]['loss']:.5f}; checkpoints in {run.out}")
+    except KeyboardInterrupt:
+        print("\nadaworld-robot: interrupted; continue with the same command and --resume", file=sys.stderr)
+        return 130
+    except (ValueError, DataError, CheckpointError, TrainingError) as error:
+        print(f"adaworld-robot: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,160 @@
+"""Latent action autoencoder (the paper's Sec. "Latent Action Autoencoder", at 64×64).
+
+Encoder: two consecutive frames cut into 8×8 patches, a learnable action token per frame, sinusoidal spatial position
+embedding, L spatiotemporal blocks; the second frame's action token gives μ and log σ of a 32-d latent action.
+Decoder: a spatial transformer that predicts frame t+1 in pixels from frame t's patches and the latent action.
+β-VAE objective: reconstruction + β·KL (β = 2e-4, the paper's). ``discrete=True`` swaps the Gaussian for an
+8-code VQ codebook (the paper's "discrete condition" baseline).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from adaworld_robot.layers import SpatialBlock, SpatioTemporalBlock, patchify, sinusoidal_position_embedding_2d, \
+    unpatchify
+
+
+@dataclass(frozen=True)
+class LAMConfig:
+    image_size: int = 64
+    patch_size: int = 8
+    dim: int = 128
+    heads: int = 4
+    encoder_blocks: int = 4
+    decoder_blocks: int = 4
+    latent_dim: int = 32
+    beta: float = 2e-4
+    discrete: bool = False
+    codebook_size: int = 8
+    commitment: float = 0.25
+
+    @property
+    def grid(self) -> int:
+        return self.image_size // self.patch_size
+
+    @property
+    def patch_dim(self) -> int:
+        return self.patch_size * self.patch_size * 3
+
+
+def to_unit_range(frames: torch.Tensor) -> torch.Tensor:
+    """uint8 (…, H, W, 3) frames -> float in [0, 1]; float input is taken as already in [0, 1]."""
+    return frames.float() / 255.0 if frames.dtype == torch.uint8 else frames.float()
+
+
+class LatentActionEncoder(nn.Module):
+    def __init__(self, config: LAMConfig):
+        super().__init__()
+        c = config
+        self.config = c
+        self.patch_embed = nn.Linear(c.patch_dim, c.dim)
+        self.register_buffer("position", sinusoidal_position_embedding_2d(c.grid, c.dim), persistent=False)
+        self.action_tokens = nn.Parameter(torch.zeros(2, c.dim))  # one learnable token per frame
+        nn.init.normal_(self.action_tokens, std=0.02)
+        self.blocks = nn.ModuleList(SpatioTemporalBlock(c.dim, c.heads) for _ in range(c.encoder_blocks))
+        self.norm = nn.LayerNorm(c.dim)
+        self.head = nn.Linear(c.dim, 2 * c.latent_dim)
+
+    def forward(self, pair: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """pair: (B, 2, H, W, 3) in [0, 1] -> μ, log σ: (B, latent_dim) each."""
+        b = pair.shape[0]
+        x = self.patch_embed(patchify(pair, self.config.patch_size)) + self.position  # B 2 N D
+        tokens = self.action_tokens[None, :, None, :].expand(b, 2, 1, -1)  # B 2 1 D
+        x = torch.cat([tokens, x], dim=2)  # B 2 N+1 D
+        for block in self.blocks:
+            x = block(x)
+        mu, log_sigma = self.head(self.norm(x[:, 1, 0])).chunk(2, dim=-1)  # the second frame's action token
+        return mu, log_sigma.clamp(-10.0, 5.0)
+
+
+class LatentActionDecoder(nn.Module):
+    def __init__(self, config: LAMConfig):
+        super().__init__()
+        c = config
+        self.config = c
+        self.patch_embed = nn.Linear(c.patch_dim, c.dim)
+        self.register_buffer("position", sinusoidal_position_embedding_2d(c.grid, c.dim), persistent=False)
+        self.action_embed = nn.Linear(c.latent_dim, c.dim)
+        self.blocks = nn.ModuleList(SpatialBlock(c.dim, c.heads) for _ in range(c.decoder_blocks))
+        self.norm = nn.LayerNorm(c.dim)
+        self.head = nn.Linear(c.dim, c.patch_dim)
+
+    def forward(self, frame: torch.Tensor, latent_action: torch.Tensor) -> torch.Tensor:
+        """frame: (B, H, W, 3) in [0, 1], latent_action: (B, latent_dim) -> predicted next frame (B, H, W, 3)."""
+        c = self.config
+        x = self.patch_embed(patchify(frame[:, None], c.patch_size)[:, 0]) + self.position  # B N D
+        action = self.action_embed(latent_action)[:, None]  # B 1 D
+        x = torch.cat([action, x + action], dim=1)  # the action as a token and added to every patch
+        for block in self.blocks:
+            x = block(x)
+        patches = self.head(self.norm(x[:, 1:]))  # B N patch_dim
+        residual = unpatchify(patches[:, None], c.patch_size, c.image_size, c.image_size)[:, 0]
+        return frame + residual  # predict the change from frame t: most pixels do not move
+
+
+class LatentActionModel(nn.Module):
+    def __init__(self, config: LAMConfig | None = None):
+        super().__init__()
+        self.config = config or LAMConfig()
+        self.encoder = LatentActionEncoder(self.config)
+        self.decoder = LatentActionDecoder(self.config)
+        if self.config.discrete:
+            self.codebook = nn.Parameter(torch.randn(self.config.codebook_size, self.config.latent_dim) * 0.5)
+
+    def quantize(self, mu: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Nearest code (straight-through gradient), its index, and the VQ loss (codebook + commitment)."""
+        distances = torch.cdist(mu, self.codebook)  # B K
+        index = distances.argmin(dim=1)
+        code = self.codebook[index]
+        loss = F.mse_loss(code, mu.detach()) + self.config.commitment * F.mse_loss(mu, code.detach())
+        return mu + (code - mu).detach(), index, loss
+
+    @torch.no_grad()
+    def infer(self, frames: torch.Tensor) -> torch.Tensor:
+        """Latent actions between consecutive frames: (B, T, H, W, 3) -> (B, T-1, latent_dim), μ (or its code)."""
+        x = to_unit_range(frames)
+        b, t = x.shape[:2]
+        pairs = torch.stack([x[:, :-1], x[:, 1:]], dim=2).reshape(b * (t - 1), 2, *x.shape[2:])  # B(T-1) 2 H W C
+        mu, _ = self.encoder(pairs)
+        if self.config.discrete:
+            mu = self.codebook[self.quantize(mu)[1]]
+        return mu.reshape(b, t - 1, -1)
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """batch['frames']: (B, 2, H, W, 3) uint8 or [0, 1] -> (loss, logs). Reparameterised sample in training,
+        μ otherwise."""
+        x = to_unit_range(batch["frames"])
+        mu, log_sigma = self.encoder(x)
+        if self.config.discrete:
+            latent, _, regulariser = self.quantize(mu)
+            kl = torch.zeros((), device=x.device)
+        else:
+            latent = mu + torch.randn_like(mu) * log_sigma.exp() if self.training else mu
+            kl = 0.5 * (mu.pow(2) + (2 * log_sigma).exp() - 1 - 2 * log_sigma).sum(dim=1).mean()
+            regulariser = self.config.beta * kl
+        prediction = self.decoder(x[:, 0], latent)
+        reconstruction = F.mse_loss(prediction, x[:, 1])
+        loss = reconstruction + regulariser
+        return loss, {"loss": loss.item(), "reconstruction_mse": reconstruction.item(), "kl": kl.item()}
+
+    @torch.no_grad()
+    def controllability(self, pair: torch.Tensor) -> dict[str, float]:
+        """ΔPSNR: decoder PSNR with each clip's own latent minus with a latent inferred from another clip."""
+        x = to_unit_range(pair)
+        mu, _ = self.encoder(x)
+        if self.config.discrete:
+            mu = self.quantize(mu)[0]
+        own = self.decoder(x[:, 0], mu).clamp(0, 1)
+        other = self.decoder(x[:, 0], mu.roll(1, dims=0)).clamp(0, 1)
+        psnr_own, psnr_other = psnr(own, x[:, 1]).mean().item(), psnr(other, x[:, 1]).mean().item()
+        return {"psnr_db": psnr_own, "psnr_other_latent_db": psnr_other, "delta_psnr_db": psnr_own - psnr_other}
+
+
+def psnr(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Per-sample PSNR in dB of images in [0, 1]: (B, H, W, C) -> (B,)."""
+    mse = (prediction - target).pow(2).flatten(1).mean(dim=1).clamp_min(1e-10)
+    return 10 * torch.log10(1.0 / mse)

@@ -1,0 +1,202 @@
+"""One training loop for every model here: AdamW with warmup + cosine decay, EMA weights, bf16 autocast where the
+hardware has it, a JSONL metrics log, a checkpoint every N steps, and ``resume`` that continues bit for bit.
+
+A model is anything with ``forward(batch) -> (loss, logs)``; the data comes from ``sample_batch(rng, batch_size)``,
+driven by a numpy generator whose state is checkpointed with the rest.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+import torch
+
+from adaworld_robot import checkpoints
+
+
+class TrainingError(RuntimeError):
+    pass
+
+
+@dataclass
+class TrainConfig:
+    steps: int = field(default=2000, metadata={"help": "optimizer steps in total (a resumed run continues to it)"})
+    batch_size: int = field(default=32, metadata={"help": "samples per step"})
+    learning_rate: float = field(default=5e-4, metadata={"help": "peak learning rate"})
+    weight_decay: float = field(default=0.01, metadata={"help": "AdamW weight decay"})
+    warmup_steps: int = field(default=100, metadata={"help": "linear warmup, then cosine decay to 10 percent"})
+    ema_decay: float = field(default=0.999, metadata={"help": "EMA of the weights (0 disables)"})
+    grad_clip: float = field(default=1.0, metadata={"help": "gradient norm clip"})
+    checkpoint_every: int = field(default=250, metadata={"help": "steps between checkpoints"})
+    log_every: int = field(default=25, metadata={"help": "steps between metrics lines"})
+    seed: int = field(default=0, metadata={"help": "seed of the weights, the data order and the noise"})
+    precision: str = field(default="auto", metadata={"help": "auto (bf16 where the hardware has it), fp32 or bf16"})
+    threads: int = field(default=0, metadata={"help": "torch CPU threads (0: all cores)"})
+    resume: bool = field(default=False, metadata={"help": "continue the run in --out from its last checkpoint"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+
+def resolve_device() -> torch.device:
+    """CUDA when present, else CPU; decided once per process."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def cpu_has_bf16() -> bool:
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = f.read()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
+
+
+def resolve_precision(precision: str, device: torch.device) -> torch.dtype | None:
+    """The autocast dtype, or None for plain fp32."""
+    if precision not in ("auto", "fp32", "bf16"):
+        raise ValueError(f"precision: unknown {precision!r}; valid choices: auto, fp32, bf16")
+    if precision == "fp32":
+        return None
+    if precision == "bf16" or device.type == "cuda" or cpu_has_bf16():
+        return torch.bfloat16
+    return None
+
+
+def learning_rate_at(step: int, config: TrainConfig) -> float:
+    if step < config.warmup_steps:
+        return config.learning_rate * (step + 1) / config.warmup_steps
+    progress = (step - config.warmup_steps) / max(1, config.steps - config.warmup_steps)
+    return config.learning_rate * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, progress))))
+
+
+class Trainer:
+    def __init__(self, run_dir: str, model: torch.nn.Module, sample_batch: Callable, config: TrainConfig,
+                 checkpoint_config: dict, parameter_groups: list[dict] | None = None):
+        self.run_dir, self.config, self.checkpoint_config = run_dir, config, checkpoint_config
+        self.device = resolve_device()
+        self.autocast = resolve_precision(config.precision, self.device)
+        if config.threads:
+            torch.set_num_threads(config.threads)
+        self.model = model.to(self.device)
+        self.ema = copy.deepcopy(self.model).eval().requires_grad_(False)
+        groups = parameter_groups or [{"params": list(self.model.parameters()), "lr": config.learning_rate}]
+        for group in groups:
+            group["base_scale"] = group["lr"] / config.learning_rate
+        self.optimizer = torch.optim.AdamW(groups, lr=config.learning_rate, weight_decay=config.weight_decay)
+        self.sample_batch = sample_batch
+        self.rng = np.random.default_rng(config.seed)
+        self.step = 0
+
+    # --- checkpoints ------------------------------------------------------------------------------------------------
+    def _trainer_state(self) -> dict:
+        return {"step": self.step, "optimizer": self.optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
+                "numpy_rng": self.rng.bit_generator.state,
+                "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None}
+
+    def save(self) -> str:
+        return checkpoints.save(self.run_dir, self.step, self.checkpoint_config, self.ema.state_dict(),
+                                self.model.state_dict(), self._trainer_state())
+
+    def restore(self) -> None:
+        folder = checkpoints.latest(self.run_dir)
+        if folder is None:
+            raise checkpoints.CheckpointError(f"resume: {self.run_dir} has no checkpoint to resume from")
+        saved = checkpoints.read_config(folder)
+        for key, value in self.checkpoint_config.items():
+            if key != "train" and saved.get(key) != value:
+                raise checkpoints.CheckpointError(
+                    f"resume: {folder} was trained with another {key} ({saved.get(key)!r}, now {value!r})")
+        self.model.load_state_dict(checkpoints.load_weights(folder, checkpoints.WEIGHTS))
+        self.ema.load_state_dict(checkpoints.load_weights(folder, checkpoints.EMA))
+        state = checkpoints.load_trainer_state(folder)
+        self.optimizer.load_state_dict(state["optimizer"])
+        torch.set_rng_state(state["torch_rng"])
+        if state.get("cuda_rng") is not None and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(state["cuda_rng"])
+        self.rng.bit_generator.state = state["numpy_rng"]
+        self.step = state["step"]
+        self._truncate_metrics()
+
+    def _metrics_path(self) -> str:
+        return os.path.join(self.run_dir, "metrics.jsonl")
+
+    def _truncate_metrics(self) -> None:
+        """Drop log lines written after the checkpoint being resumed, so the log matches an uninterrupted run."""
+        path = self._metrics_path()
+        if not os.path.exists(path):
+            return
+        with open(path) as f:
+            kept = [line for line in f if line.strip() and json.loads(line)["step"] <= self.step]
+        with open(path + ".tmp", "w") as f:
+            f.writelines(kept)
+        os.replace(path + ".tmp", path)
+
+    # --- the loop ---------------------------------------------------------------------------------------------------
+    def _to_device(self, batch: dict) -> dict:
+        return {k: torch.as_tensor(v).to(self.device) for k, v in batch.items()}
+
+    def _ema_update(self) -> None:
+        decay = min(self.config.ema_decay, (1 + self.step) / (10 + self.step))
+        with torch.no_grad():
+            for ema, live in zip(self.ema.parameters(), self.model.parameters()):
+                ema.lerp_(live, 1 - decay)
+            for ema, live in zip(self.ema.buffers(), self.model.buffers()):
+                ema.copy_(live)
+
+    def run(self) -> list[dict]:
+        from tqdm import tqdm
+
+        cfg = self.config
+        os.makedirs(self.run_dir, exist_ok=True)
+        if cfg.resume:
+            self.restore()
+        elif checkpoints.completed_steps(self.run_dir):
+            raise checkpoints.CheckpointError(f"out: {self.run_dir} already holds a run; pass --resume to continue it "
+                                              "or choose another --out")
+        else:
+            with open(os.path.join(self.run_dir, "run_config.json"), "w") as f:
+                json.dump(self.checkpoint_config, f, indent=1)
+        history: list[dict] = []
+        bar = tqdm(total=cfg.steps, initial=self.step, unit="step", disable=not cfg.progress, dynamic_ncols=True,
+                   mininterval=1.0)
+        started, samples = time.perf_counter(), 0
+        self.model.train()
+        while self.step < cfg.steps:
+            for group in self.optimizer.param_groups:
+                group["lr"] = learning_rate_at(self.step, cfg) * group["base_scale"]
+            batch = self._to_device(self.sample_batch(self.rng, cfg.batch_size))
+            with torch.autocast(self.device.type, dtype=self.autocast, enabled=self.autocast is not None):
+                loss, logs = self.model(batch)
+            if not torch.isfinite(loss):
+                last = checkpoints.latest(self.run_dir)
+                raise TrainingError(f"loss is {loss.item()} at step {self.step}; stopped, the last good checkpoint "
+                                    f"is {last or 'none (no checkpoint yet)'}")
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
+            self.optimizer.step()
+            self._ema_update()
+            self.step += 1
+            samples += cfg.batch_size
+            bar.update(1)
+            if self.step % cfg.log_every == 0 or self.step == cfg.steps:
+                rate = samples / (time.perf_counter() - started)
+                record = {"step": self.step, **logs, "grad_norm": float(grad_norm),
+                          "lr": self.optimizer.param_groups[-1]["lr"], "samples_per_s": rate}
+                history.append(record)
+                with open(self._metrics_path(), "a") as f:
+                    f.write(json.dumps({k: v for k, v in record.items() if k != "samples_per_s"}) + "\n")
+                bar.set_postfix(loss=f"{logs['loss']:.4f}", samples_s=f"{rate:.0f}")
+            if self.step % cfg.checkpoint_every == 0 or self.step == cfg.steps:
+                self.save()
+        bar.close()
+        return history
+
+
+def train_config_record(config: TrainConfig) -> dict:
+    return {k: v for k, v in asdict(config).items() if k not in ("resume", "progress", "threads")}

@@ -1,0 +1,179 @@
+"""The models and their training: shapes, gradients, β, checkpoints, bit-exact resume, adaptation that helps."""
+from __future__ import annotations
+
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from adaworld_robot import checkpoints, loading
+from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig, fit_adapter
+from adaworld_robot.cli import main as adaworld_main
+from adaworld_robot.lam import LAMConfig, LatentActionModel
+from adaworld_robot.world_model import WorldModel, WorldModelConfig
+
+TINY_LAM = LAMConfig(dim=32, heads=2, encoder_blocks=1, decoder_blocks=1)
+TINY_WM = WorldModelConfig(dim=32, heads=2, blocks=1, memory=2)
+
+
+def square_video(path: str, demos: int = 12, steps: int = 12, seed: int = 0) -> str:
+    """A synthetic robot: a white 8×8 square on grey that each 2-D action moves by up to 6 pixels."""
+    rng = np.random.default_rng(seed)
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        for d in range(demos):
+            position = rng.uniform(12, 44, size=2)
+            actions = rng.uniform(-1, 1, size=(steps, 2)).astype(np.float32)
+            frames = np.full((steps + 1, 64, 64, 3), 60, np.uint8)
+            for t in range(steps + 1):
+                if t:
+                    position = np.clip(position + 6 * actions[t - 1], 4, 52)
+                y, x = position.round().astype(int)
+                frames[t, y:y + 8, x:x + 8] = 255
+            demo = data.create_group(f"demo_{d}")
+            demo["actions"] = actions
+            demo.create_group("obs")["image"] = frames
+            demo.attrs["env_id"] = "square"
+        names = np.array([f"demo_{d}".encode() for d in range(demos)])
+        f.create_group("mask")["train"] = names[:-2]
+        f["mask"]["valid"] = names[-2:]
+    return path
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory):
+    return square_video(str(tmp_path_factory.mktemp("video") / "square.hdf5"))
+
+
+def test_lam_shapes_and_a_gradient_step():
+    torch.manual_seed(0)
+    model = LatentActionModel(TINY_LAM)
+    pair = torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)
+    loss, logs = model({"frames": pair})
+    loss.backward()
+    assert all(p.grad is not None for p in model.parameters())
+    assert model.infer(torch.randint(0, 256, (2, 5, 64, 64, 3), dtype=torch.uint8)).shape == (2, 4, 32)
+    assert set(model.controllability(pair)) == {"psnr_db", "psnr_other_latent_db", "delta_psnr_db"}
+
+
+def test_the_kl_term_follows_beta():
+    pair = torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)
+    losses = []
+    for beta in (0.0, 1.0):
+        torch.manual_seed(0)
+        model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "beta": beta})).eval()
+        loss, logs = model({"frames": pair})
+        losses.append((loss.item(), logs["reconstruction_mse"], logs["kl"]))
+    (loss0, rec0, kl0), (loss1, rec1, kl1) = losses
+    assert loss0 == pytest.approx(rec0) and kl0 > 0
+    assert loss1 == pytest.approx(rec1 + kl1, rel=1e-5)
+
+
+def test_discrete_lam_uses_its_codebook():
+    torch.manual_seed(0)
+    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True}))
+    loss, _ = model({"frames": torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)})
+    loss.backward()
+    assert model.codebook.grad is not None
+    codes = model.infer(torch.randint(0, 256, (1, 6, 64, 64, 3), dtype=torch.uint8))[0]
+    assert all(any(torch.equal(c, k) for k in model.codebook) for c in codes)
+
+
+@pytest.mark.parametrize("backbone", ["stacked", "spatiotemporal"])
+def test_world_model_shapes_gradient_and_rollout(backbone):
+    torch.manual_seed(0)
+    model = WorldModel(WorldModelConfig(**{**TINY_WM.__dict__, "backbone": backbone}))
+    batch = {"frames": torch.randint(0, 256, (3, 3, 64, 64, 3), dtype=torch.uint8), "actions": torch.randn(3, 32)}
+    loss, _ = model(batch)
+    loss.backward()
+    assert all(p.grad is not None for p in model.parameters())
+    frames = model.rollout(batch["frames"][:, :1], torch.randn(3, 4, 32), steps=2)
+    assert frames.shape == (3, 4, 64, 64, 3) and 0 <= frames.min() and frames.max() <= 1
+
+
+def test_checkpoint_save_load_gives_identical_outputs(tmp_path):
+    torch.manual_seed(0)
+    model = WorldModel(TINY_WM).eval()
+    config = {"kind": "world_model", "model": TINY_WM.__dict__, "action_condition": "latent"}
+    checkpoints.save(str(tmp_path), 3, config, model.state_dict())
+    loaded = loading.load(str(tmp_path), expect="world_model")
+    context, actions = torch.randint(0, 256, (2, 2, 64, 64, 3), dtype=torch.uint8), torch.randn(2, 3, 32)
+    torch.testing.assert_close(loaded.rollout(context, actions, 2, torch.Generator().manual_seed(1)),
+                               model.rollout(context, actions, 2, torch.Generator().manual_seed(1)))
+    with pytest.raises(checkpoints.CheckpointError, match="expected lam"):
+        loading.load(str(tmp_path), expect="lam")
+
+
+LAM_ARGS = ["--dim", "32", "--encoder-blocks", "1", "--decoder-blocks", "1", "--batch-size", "4", "--log-every", "1",
+            "--checkpoint-every", "3", "--precision", "fp32", "--no-progress", "--warmup-steps", "2"]
+
+
+def test_resume_after_a_stop_reproduces_the_uninterrupted_run(video, tmp_path):
+    whole, split = str(tmp_path / "whole"), str(tmp_path / "split")
+    assert adaworld_main(["train-lam", "--data", video, "--out", whole, "--steps", "6", *LAM_ARGS]) == 0
+    assert adaworld_main(["train-lam", "--data", video, "--out", split, "--steps", "3", *LAM_ARGS]) == 0
+    assert adaworld_main(["train-lam", "--data", video, "--out", split, "--steps", "6", "--resume", *LAM_ARGS]) == 0
+    read = lambda run: [json.loads(line) for line in open(os.path.join(run, "metrics.jsonl"))]
+    assert read(whole) == read(split)
+    for name, tensor in checkpoints.load_weights(whole).items():
+        torch.testing.assert_close(checkpoints.load_weights(split)[name], tensor, rtol=0, atol=0)
+
+
+def test_an_existing_run_is_not_overwritten(video, tmp_path, capsys):
+    out = str(tmp_path / "run")
+    assert adaworld_main(["train-lam", "--data", video, "--out", out, "--steps", "1", *LAM_ARGS]) == 0
+    assert adaworld_main(["train-lam", "--data", video, "--out", out, "--steps", "2", *LAM_ARGS]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_bad_inputs_are_one_clear_line(video, tmp_path, capsys):
+    assert adaworld_main(["train-lam", "--data", str(tmp_path / "missing.hdf5"), "--out", str(tmp_path / "a")]) == 2
+    assert "no such dataset file" in capsys.readouterr().err
+    bad = tmp_path / "small.hdf5"
+    with h5py.File(bad, "w") as f:
+        f.create_group("data/demo_0/obs")["image"] = np.zeros((3, 32, 32, 3), np.uint8)
+        f["mask/train"] = np.array([b"demo_0"])
+    assert adaworld_main(["train-lam", "--data", str(bad), "--out", str(tmp_path / "b")]) == 2
+    assert "expected uint8 (64, 64, 3)" in capsys.readouterr().err
+
+
+def _prediction_error(model: AdaptedWorldModel, video: str) -> float:
+    from adaworld_robot.data import ClipSampler, load_trajectories
+
+    clips = ClipSampler(load_trajectories([video], "valid"), length=3).sample(np.random.default_rng(0), 16)
+    torch.manual_seed(0)
+    predicted = model.rollout(torch.as_tensor(clips["frames"][:, :2]), torch.as_tensor(clips["actions"][:, 1:2]), 2)
+    target = torch.as_tensor(clips["frames"][:, 2:]).float() / 255
+    return (predicted - target).pow(2).mean().item()
+
+
+def test_adaptation_lowers_prediction_error_where_the_action_moves_a_square(video, tmp_path):
+    wm_out, adapted_out = str(tmp_path / "wm"), str(tmp_path / "adapted")
+    assert adaworld_main(["train-wm", "--data", video, "--out", wm_out, "--action-agnostic", "--steps", "30",
+                          "--batch-size", "16", "--learning-rate", "2e-3", "--warmup-steps", "5", "--dim", "32",
+                          "--blocks", "2", "--memory", "2", "--precision", "fp32", "--no-progress"]) == 0
+    base = loading.load(wm_out, expect="world_model")
+    torch.manual_seed(0)
+    before = _prediction_error(AdaptedWorldModel(base, ActionAdapter(AdapterConfig(action_dim=2))), video)
+    assert adaworld_main(["adapt", "--data", video, "--world-model", wm_out, "--out", adapted_out, "--steps", "80",
+                          "--batch-size", "16", "--learning-rate", "3e-3", "--pretrained-lr-scale", "1.0",
+                          "--warmup-steps", "5", "--precision", "fp32", "--no-progress", "--ema-decay", "0"]) == 0
+    after = _prediction_error(loading.load(adapted_out, expect="adapted_world_model"), video)
+    assert after < 0.8 * before
+
+
+def test_fit_adapter_regresses_latents_and_discrete_init_averages():
+    torch.manual_seed(0)
+    actions = torch.rand(256, 3)
+    latents = torch.cat([actions, actions ** 2], dim=1) @ torch.randn(6, 32)
+    adapter = ActionAdapter(AdapterConfig(action_dim=3))
+    untrained = ((adapter(actions) - latents) ** 2).mean().item()
+    assert fit_adapter(adapter, actions, latents, steps=200) < 0.2 * untrained
+    discrete = ActionAdapter(AdapterConfig(action_dim=2, discrete=True))
+    ids = torch.tensor([0, 0, 1])
+    values = torch.tensor([[1.0] * 32, [3.0] * 32, [5.0] * 32])
+    fit_adapter(discrete, ids, values)
+    torch.testing.assert_close(discrete(torch.tensor([0, 1])), torch.tensor([[2.0] * 32, [5.0] * 32]))
