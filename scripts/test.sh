@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Sets up the machine if needed, then runs the test suite once per headless GL backend (the backend is fixed per
-# process, so each backend gets its own pytest run). Extra arguments go to pytest.
+# Sets up the machine if needed, then runs the test suite: everything under EGL, then everything that renders again
+# under OSMesa (the backend is fixed per process, so each backend gets its own pytest run; the model tests render
+# nothing and run once). Extra arguments go to both pytest runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-for backend in egl osmesa; do
-  echo "=== tests under MUJOCO_GL=$backend ==="
-  MUJOCO_GL=$backend PYOPENGL_PLATFORM=$backend .venv/bin/python -m pytest -q -p no:cacheprovider --timeout 600 "$@"
-done
+echo "=== tests under MUJOCO_GL=egl ==="
+MUJOCO_GL=egl PYOPENGL_PLATFORM=egl .venv/bin/python -m pytest -q -p no:cacheprovider --timeout 600 "$@"
+echo "=== rendering tests under MUJOCO_GL=osmesa ==="
+MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa .venv/bin/python -m pytest -q -p no:cacheprovider --timeout 600 \
+  --ignore tests/test_adaworld_robot.py "$@"
