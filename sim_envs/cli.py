@@ -128,7 +128,8 @@ def config_from_arguments(config_type, args: argparse.Namespace):
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sim-envs", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    commands.add_parser("list", help="print the registered env ids")
+    list_parser = commands.add_parser("list", help="print the registered benchmark env ids")
+    list_parser.add_argument("--all", action="store_true", help="also the pretraining-corpus envs (dmc/, rs/, mw/)")
     gallery_parser = commands.add_parser("gallery", help="render a short GIF of every registered env")
     add_config_arguments(gallery_parser, GalleryConfig)
     args = parser.parse_args(argv)
@@ -136,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "list":
             import sim_envs
 
-            print("\n".join(sim_envs.ENV_IDS))
+            print("\n".join(sim_envs.ENV_IDS + (sim_envs.CORPUS_ENV_IDS if args.all else ())))
         else:
             gallery(config_from_arguments(GalleryConfig, args))
     except (ValueError, RuntimeError) as error:

@@ -1,11 +1,13 @@
-"""``vp2/MetaWorld-*-v0``: Meta-World v3 push and button-press tasks behind the VP² interface.
+"""``vp2/MetaWorld-*-v0``: Meta-World v3 push and button-press tasks behind the VP² interface; ``mw/<task>-v3``:
+every Meta-World v3 task the same way, for the pretraining corpus.
 
 Meta-World's own env class builds the scene and places objects and goals (its ``reset_model``), and judges success
 (its ``evaluate_state``); this module drives the physics and renders. Choices, documented here because they differ from
 running Meta-World directly:
 - randomisation: Meta-World draws its object/goal vector from its own ``np_random`` when ``seeded_rand_vec`` is on and
   ``_freeze_rand_vec`` is off; we hand it the generator of our ``reset(seed=)``, so the seed alone fixes the episode
-  (the model element its reset moves is put back first, so the previous episode leaves no trace);
+  (the model's body and site positions, which its reset writes, are put back to their loaded values first, so the
+  previous episode leaves no trace);
 - action repeat 10: one action holds Meta-World's action for 10 of its steps (each: the hand's mocap target moves by
   0.01 m × action[:3], fingers get ±action[3], 5 physics steps of 2.5 ms), so one action is 0.125 s and moves the
   target up to 0.1 m. Meta-World's scripted experts then push a puck or press a button within the protocol's 15 steps;
@@ -19,7 +21,10 @@ running Meta-World directly:
 - the renderer draws a copy of the model whose visual meshes are simplified (vertices merged on a 5 mm grid, a third
   of a pixel at 64×64): on a software rasteriser the Sawyer's 67K triangles cost ~9 ms of a ~10.5 ms frame, the
   merged 24K ~3 ms of ~4.5 ms, and frames differ by 0.2/255 on average (a few edge pixels). Physics keeps
-  Meta-World's model untouched.
+  Meta-World's model untouched;
+- corpus tasks (the 45 others) share all of the above; success is Meta-World's info['success'], score its
+  obj_to_target. What their reset decides (and the state must carry) is found by probing two seeded resets at load:
+  the env attributes and body/site positions that differ between them. They have no goal-state score.
 """
 from __future__ import annotations
 
@@ -52,6 +57,7 @@ TASKS: dict[str, TaskSpec] = {
     "button-press-wall-v3": TaskSpec(0.03, "btnbox_joint", ("body", "box")),
 }
 
+CORPUS_TASKS = tuple(task for task in ALL_V3_ENVIRONMENTS if task not in TASKS)
 HAND_QUAT = np.array([1.0, 0.0, 1.0, 0.0])  # Meta-World holds the hand's mocap at this orientation
 OBSERVATION_STATE_DIM = 10
 
@@ -66,10 +72,29 @@ class MetaWorldConfig:
     )
 
 
-def check_task(task: str) -> TaskSpec:
-    if task not in TASKS:
-        raise ValueError(f"unknown Meta-World task {task!r}; valid choices: {', '.join(TASKS)}")
-    return TASKS[task]
+def check_task(task: str) -> TaskSpec | None:
+    """The benchmark task's spec, None for a corpus task."""
+    if task not in ALL_V3_ENVIRONMENTS:
+        raise ValueError(f"unknown Meta-World task {task!r}; valid choices: {', '.join(TASKS)} (benchmark), "
+                         f"{', '.join(CORPUS_TASKS)} (corpus)")
+    return TASKS.get(task)
+
+
+# One piece of what Meta-World's reset decides beyond the physics: ("attr", env attribute) or ("body" | "site", name)
+ResetEntry = tuple[str, str]
+_PROBE_SEEDS = (1, 2)
+
+
+def _numeric_attributes(metaworld) -> dict[str, np.ndarray]:
+    """The env's float/int scalar and array attributes (its generator's bookkeeping aside), as arrays."""
+    found = {}
+    for name, value in vars(metaworld).items():
+        if isinstance(value, bool) or name.startswith("_np_random"):
+            continue
+        if isinstance(value, (int, float, np.integer, np.floating)) or (
+                isinstance(value, np.ndarray) and value.dtype.kind in "fi"):
+            found[name] = np.array(value, dtype=np.float64)
+    return found
 
 
 def merge_vertices_on_grid(vertices: np.ndarray, faces: np.ndarray, grid_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +137,7 @@ def simplified_visual_model(model: mujoco.MjModel, grid_m: float, min_faces: int
 
 
 class MetaWorldEnv(VP2Env):
-    """Sawyer arm, hand position control through a mocap weld, one Meta-World v3 task."""
+    """Sawyer arm, hand position control through a mocap weld, one Meta-World v3 task (benchmark or corpus)."""
 
     def __init__(self, task: str, config: MetaWorldConfig | None = None, render_mode: str | None = "rgb_array"):
         self.task = task
@@ -128,30 +153,82 @@ class MetaWorldEnv(VP2Env):
         self.metaworld._set_task_called = True
         self.model, self.data = self.metaworld.model, self.metaworld.data
         super().__init__(action_dim=4, state_dim=OBSERVATION_STATE_DIM, render_mode=render_mode)
-        kind, name = self.task_spec.moved_element
-        self._moved_position = self.model.site(name).pos if kind == "site" else self.model.body(name).pos  # a view
-        self._moved_position_at_load = self._moved_position.copy()
+        self._body_pos_at_load, self._site_pos_at_load = self.model.body_pos.copy(), self.model.site_pos.copy()
         self._mocap_id = self.model.body_mocapid[self.model.body("mocap").id]
-        joint = self.model.joint(self.task_spec.object_joint)
-        width = 3 if self.model.jnt_type[joint.id] == mujoco.mjtJoint.mjJNT_FREE else 1  # free: position of 7
-        self._object_qpos = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + width)
-        self._physics_size = physics_state_size(self.model)
-        # physics, then target (3), object start (3), moved element position (3), rand vec
-        self._state_size = self._physics_size + 9 + self.metaworld._random_reset_space.low.size
+        if self.task_spec is not None:
+            joint = self.model.joint(self.task_spec.object_joint)
+            width = 3 if self.model.jnt_type[joint.id] == mujoco.mjtJoint.mjJNT_FREE else 1  # free: position of 7
+            self._object_qpos = slice(int(joint.qposadr[0]), int(joint.qposadr[0]) + width)
+            # target (3), object start (3), moved element position (3), rand vec: the layout task files hold
+            self.reset_entries: tuple[ResetEntry, ...] = (
+                ("attr", "_target_pos"), ("attr", "obj_init_pos"), self.task_spec.moved_element,
+                ("attr", "_last_rand_vec"))
+        else:
+            self.reset_entries = self._probe_reset_entries()
         render_model = self.model if self.config.render_mesh_grid_m is None else simplified_visual_model(
             self.model, self.config.render_mesh_grid_m)
         self._renderer = Renderer(render_model, self.config.render)
         self._reset_task(np.random.default_rng(0))  # so that set_state, score and success work before any reset
+        self._entry_templates = [self._read_entry(entry) for entry in self.reset_entries]  # types and shapes
+        self._physics_size = physics_state_size(self.model)
+        self._state_size = self._physics_size + sum(np.size(value) for value in self._entry_templates)
 
     # --- simulator readouts ---------------------------------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator) -> None:
         """Meta-World's own reset (the hand settles for 50 of its steps, then object and goal are placed), from rng."""
-        self._moved_position[:] = self._moved_position_at_load  # the reset must not depend on the previous episode
+        # The reset writes body and site positions; put them back so it does not depend on the previous episode.
+        self.model.body_pos[:], self.model.site_pos[:] = self._body_pos_at_load, self._site_pos_at_load
         self.metaworld.np_random = rng
         mujoco.mj_resetData(self.model, self.data)
         self.metaworld.reset_model()
         self.data.time = 0.0
         mujoco.mj_forward(self.model, self.data)
+
+    def _probe_reset_entries(self) -> tuple[ResetEntry, ...]:
+        """What a corpus task's reset decides from its generator: what differs between two seeded resets.
+
+        Generic over the 50 tasks (no per-task table): env attributes (goal, object starts, init distances used by
+        evaluate_state, ...) by name, then body and site positions in model order. Attributes that a step changes
+        are left out: some of Meta-World's "initial" pad positions are views of live simulator data, so they follow
+        the physics state already.
+        """
+        attributes, bodies, sites = [], [], []
+        for seed in _PROBE_SEEDS:
+            self._reset_task(np.random.default_rng(seed))
+            attributes.append(_numeric_attributes(self.metaworld))
+            bodies.append(self.model.body_pos.copy())
+            sites.append(self.model.site_pos.copy())
+        self._apply_action(np.full(4, 0.5))
+        first, second, stepped = *attributes, _numeric_attributes(self.metaworld)
+
+        def differ(one: dict, other: dict, name: str) -> bool:
+            return one[name].shape != other[name].shape or not np.array_equal(one[name], other[name])
+
+        changed = sorted(name for name in first if name in second and differ(first, second, name)
+                         and not differ(second, stepped, name))
+        moved_bodies = np.flatnonzero((bodies[0] != bodies[1]).any(axis=1))
+        moved_sites = np.flatnonzero((sites[0] != sites[1]).any(axis=1))
+        return (*(("attr", name) for name in changed), *(("body", self.model.body(i).name) for i in moved_bodies),
+                *(("site", self.model.site(i).name) for i in moved_sites))
+
+    def _read_entry(self, entry: ResetEntry):
+        kind, name = entry
+        if kind == "attr":
+            value = getattr(self.metaworld, name)
+            return value.copy() if isinstance(value, np.ndarray) else value
+        return (self.model.body(name).pos if kind == "body" else self.model.site(name).pos).copy()
+
+    def _write_entry(self, entry: ResetEntry, template, values: np.ndarray) -> None:
+        """Writes a slice of a saved state back, as the type and shape the attribute had after a reset."""
+        kind, name = entry
+        if kind == "body":
+            self.model.body(name).pos = values
+        elif kind == "site":
+            self.model.site(name).pos = values
+        elif isinstance(template, np.ndarray):
+            setattr(self.metaworld, name, values.reshape(template.shape).astype(template.dtype))
+        else:
+            setattr(self.metaworld, name, type(template)(values[0]))
 
     def _apply_action(self, action: np.ndarray) -> None:
         """Meta-World's ``step`` physics, ``action_repeat`` times: move the mocap target, set the fingers, 5 steps.
@@ -182,17 +259,18 @@ class MetaWorldEnv(VP2Env):
         return np.concatenate([current, current, self.metaworld._target_pos])
 
     def get_state(self) -> np.ndarray:
-        """Physics, then what Meta-World's reset decided: target, object start, moved element position, rand vec."""
-        mw = self.metaworld
-        return np.concatenate([get_physics_state(self.model, self.data), mw._target_pos, mw.obj_init_pos,
-                               self._moved_position, mw._last_rand_vec]).astype(np.float64)
+        """Physics, then what Meta-World's reset decided (``reset_entries``; for the benchmark tasks: target, object
+        start, moved element position, rand vec)."""
+        decided = [np.asarray(self._read_entry(entry), dtype=np.float64).ravel() for entry in self.reset_entries]
+        return np.concatenate([get_physics_state(self.model, self.data), *decided]).astype(np.float64)
 
     def set_state(self, state: np.ndarray) -> None:
         state = check_state_size(state, self._state_size, f"MetaWorld {self.task}")
-        mw, task_part = self.metaworld, state[self._physics_size:]
-        mw._target_pos, mw.obj_init_pos = task_part[0:3].copy(), task_part[3:6].copy()
-        self._moved_position[:] = task_part[6:9]
-        mw._last_rand_vec = task_part[9:].copy()
+        start = self._physics_size
+        for entry, template in zip(self.reset_entries, self._entry_templates):
+            size = np.size(template)
+            self._write_entry(entry, template, state[start:start + size].copy())
+            start += size
         physics = np.ascontiguousarray(state[:self._physics_size])
         set_physics_state(self.model, self.data, physics)
         # That mj_forward re-solved the warm start (qacc_warmstart, part of the state) from the saved one; restore it,
@@ -208,8 +286,14 @@ class MetaWorldEnv(VP2Env):
         observation = np.clip(self.metaworld_observation(), space.low, space.high)
         return mw.evaluate_state(observation, np.zeros(4))[1]
 
+    def _require_benchmark_task(self, what: str) -> None:
+        if self.task_spec is None:
+            raise ValueError(f"{what} is defined for the benchmark tasks ({', '.join(TASKS)}) only; corpus task "
+                             f"{self.task} has Meta-World's own success and score (call them without a goal state)")
+
     def object_position(self, state: np.ndarray | None = None) -> np.ndarray:
         """The puck's position (3) or the button joint's displacement (1), of the simulation or of a saved state."""
+        self._require_benchmark_task("object_position")
         qpos = self.data.qpos if state is None else state[1:1 + self.model.nq]  # the state vector starts with time
         return qpos[self._object_qpos].copy()
 
@@ -222,6 +306,7 @@ class MetaWorldEnv(VP2Env):
         """
         if goal_state is None:
             return float(self._metaworld_info()["obj_to_target"])
+        self._require_benchmark_task("a goal-state score")
         goal = check_state_size(goal_state, self._state_size, f"MetaWorld {self.task}")
         return float(np.linalg.norm(self.object_position() - self.object_position(goal)))
 
@@ -229,6 +314,7 @@ class MetaWorldEnv(VP2Env):
         """Meta-World's criterion (``evaluate_state``'s info['success']); against a goal state, its threshold."""
         if goal_state is None:
             return bool(self._metaworld_info()["success"])
+        self._require_benchmark_task("goal-state success")
         return self.score(goal_state) <= self.task_spec.success_distance_m
 
     def close(self) -> None:

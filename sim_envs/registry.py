@@ -45,11 +45,26 @@ DMC_TASKS = (
 )
 ROBOSUITE_STOCK_TASKS = ("Lift", "Stack", "Door", "PickPlaceCan", "PickPlaceMilk", "NutAssemblyRound",
                          "NutAssemblySquare")
+# Every Meta-World v3 task, in metaworld.env_dict.ALL_V3_ENVIRONMENTS order (hard-coded so the registry stays light;
+# a test checks it against the library). The five benchmark scenes among them are left out of the pretrain mix.
+METAWORLD_V3_TASKS = (
+    "assembly-v3", "basketball-v3", "bin-picking-v3", "box-close-v3", "button-press-topdown-v3",
+    "button-press-topdown-wall-v3", "button-press-v3", "button-press-wall-v3", "coffee-button-v3", "coffee-pull-v3",
+    "coffee-push-v3", "dial-turn-v3", "disassemble-v3", "door-close-v3", "door-lock-v3", "door-open-v3",
+    "door-unlock-v3", "hand-insert-v3", "drawer-close-v3", "drawer-open-v3", "faucet-open-v3", "faucet-close-v3",
+    "hammer-v3", "handle-press-side-v3", "handle-press-v3", "handle-pull-side-v3", "handle-pull-v3", "lever-pull-v3",
+    "pick-place-wall-v3", "pick-out-of-hole-v3", "pick-place-v3", "plate-slide-v3", "plate-slide-side-v3",
+    "plate-slide-back-v3", "plate-slide-back-side-v3", "peg-insert-side-v3", "peg-unplug-side-v3", "soccer-v3",
+    "stick-push-v3", "stick-pull-v3", "push-v3", "push-wall-v3", "push-back-v3", "reach-v3", "reach-wall-v3",
+    "shelf-place-v3", "sweep-into-v3", "sweep-v3", "window-open-v3", "window-close-v3",
+)
 _CORPUS_SPECS: dict[str, tuple[str, dict]] = {}
 _CORPUS_SPECS.update({f"dmc/{name}": ("sim_envs.dmc_suite:DMCSuiteEnv", dict(zip(("domain", "task"), name.split("-"))))
                       for name in DMC_TASKS})
 _CORPUS_SPECS.update({f"rs/{task}": ("sim_envs.robosuite_stock:RobosuiteStockEnv", {"task": task})
                       for task in ROBOSUITE_STOCK_TASKS})
+_CORPUS_SPECS.update({f"mw/{task}": ("sim_envs.metaworld_tasks:MetaWorldEnv", {"task": task})
+                      for task in METAWORLD_V3_TASKS})
 CORPUS_ENV_IDS: tuple[str, ...] = tuple(_CORPUS_SPECS)
 
 

@@ -43,7 +43,7 @@ def solved_state(env: MetaWorldEnv) -> np.ndarray:
 
 def test_unknown_task_names_the_valid_ones():
     with pytest.raises(ValueError, match="push-v3.*button-press-wall-v3"):
-        MetaWorldEnv("pick-place-v3")
+        MetaWorldEnv("pick-place-v2")
 
 
 def test_registered_tasks_are_the_wrapped_ones():

@@ -7,8 +7,14 @@ from data_gen.policies.random_policies import BiasedRandom, UniformRandom
 POLICY_NAMES = ("scripted", "random", "biased")
 
 
+def _metaworld_env_ids() -> tuple[str, ...]:
+    from sim_envs.registry import METAWORLD_TASKS, METAWORLD_V3_TASKS
+
+    return (*(f"vp2/MetaWorld-{name}-v0" for name in METAWORLD_TASKS), *(f"mw/{task}" for task in METAWORLD_V3_TASKS))
+
+
 def scripted_env_ids() -> tuple[str, ...]:
-    return ("vp2/RobosuitePush-v0",)
+    return ("vp2/RobosuitePush-v0", *_metaworld_env_ids())
 
 
 def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
@@ -23,6 +29,10 @@ def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
         from data_gen.policies.robosuite_pusher import RobosuitePusher
 
         policy = RobosuitePusher()
+    elif env_id in _metaworld_env_ids():
+        from data_gen.policies.metaworld_experts import MetaWorldExpert, metaworld_task_of
+
+        policy = MetaWorldExpert(metaworld_task_of(env_id))
     else:
         raise ValueError(f"no scripted policy for {env_id!r}; scripted envs: {', '.join(scripted_env_ids())}")
     return Perturbed(policy, noise) if noise.std > 0 else policy
