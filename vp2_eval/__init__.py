@@ -1,1 +1,1 @@
-"""vp2_eval: see DESIGN.md."""
+"""vp2_eval: planning with world models on the VP2 tasks; see DESIGN.md."""

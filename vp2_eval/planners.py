@@ -1,0 +1,114 @@
+"""Sampling-based planners over batched model rollouts, pure functions of (model, context, goal, config, generator).
+
+MPPI exactly as the VP² protocol runs it: one sampling round per replan, fixed per-dimension noise std, noise
+correlated in time (n_t = β·n_{t-1} + (1-β)·ε_t·σ), samples clipped to [-1, 1], weights exp(γ·(R - max R)),
+the new mean the weighted average of the samples, warm-started from the previous mean shifted by one step with the
+last action repeated. CEM (samples, iterations, elite fraction) is the alternative.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+
+class PlanningModel(Protocol):
+    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """context (B, T, 64, 64, 3) in [0, 1], actions (B, N, A) with actions[:, 0] the action already taken
+        between the last two context frames -> (B, N, 64, 64, 3) in [0, 1], frame i the one after action i."""
+
+
+CostFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (predicted (B, N, H, W, 3), goal (H, W, 3)) -> (B,)
+
+
+@dataclass(frozen=True)
+class MPPIConfig:
+    samples: int = 200
+    horizon: int = 10
+    noise_std: tuple[float, ...] = (0.5, 0.5, 0.5, 0.0)  # robosuite: the gripper never moves
+    noise_beta: float = 0.5
+    gamma: float = 0.05
+    action_low: float = -1.0
+    action_high: float = 1.0
+
+
+@dataclass(frozen=True)
+class CEMConfig:
+    samples: int = 200
+    horizon: int = 10
+    iterations: int = 3
+    elite_fraction: float = 0.05
+    initial_std: tuple[float, ...] = (0.5, 0.5, 0.5, 0.0)
+    action_low: float = -1.0
+    action_high: float = 1.0
+
+
+def warm_start(previous_mean: np.ndarray | None, horizon: int, action_dim: int) -> np.ndarray:
+    """The previous plan shifted by one step with its last action repeated; zeros before the first plan."""
+    if previous_mean is None:
+        return np.zeros((horizon, action_dim))
+    return np.concatenate([previous_mean[1:], previous_mean[-1:]], axis=0)
+
+
+def correlated_noise(rng: np.random.Generator, samples: int, horizon: int, std: np.ndarray, beta: float) -> np.ndarray:
+    """(samples, horizon, A) noise with n_t = β·n_{t-1} + (1-β)·ε_t·σ, n_{-1} = 0."""
+    epsilon = rng.standard_normal((samples, horizon, len(std)))
+    noise = np.zeros_like(epsilon)
+    previous = np.zeros((samples, len(std)))
+    for t in range(horizon):
+        previous = beta * previous + (1 - beta) * epsilon[:, t] * std
+        noise[:, t] = previous
+    return noise
+
+
+def mppi_weights(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """exp(γ·(R - max R)), normalised to sum to 1."""
+    weights = np.exp(gamma * (rewards - rewards.max()))
+    return weights / weights.sum()
+
+
+def _evaluate(model: PlanningModel, context: np.ndarray, past_action: np.ndarray, sequences: np.ndarray,
+              goal: np.ndarray, cost: CostFunction) -> tuple[np.ndarray, np.ndarray]:
+    batch = len(sequences)
+    contexts = np.broadcast_to(context[None], (batch, *context.shape))
+    actions = np.concatenate([np.broadcast_to(past_action, (batch, 1, sequences.shape[2])), sequences], axis=1)
+    predicted = model.predict(contexts, actions)
+    return -cost(predicted, goal), predicted
+
+
+def mppi_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost: CostFunction, config: MPPIConfig,
+              rng: np.random.Generator, previous_mean: np.ndarray | None = None,
+              past_action: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+    """One replanning round. context (T, H, W, 3) in [0, 1]; goal (H, W, 3) in [0, 1].
+    Returns the new mean plan (horizon, A), whose first action is executed, and diagnostics."""
+    std = np.asarray(config.noise_std, dtype=np.float64)
+    mean = warm_start(previous_mean, config.horizon, len(std))
+    noise = correlated_noise(rng, config.samples, config.horizon, std, config.noise_beta)
+    sequences = np.clip(mean[None] + noise, config.action_low, config.action_high)
+    past = np.zeros(len(std)) if past_action is None else np.asarray(past_action, dtype=np.float64)
+    rewards, predicted = _evaluate(model, context, past, sequences, goal, cost)
+    weights = mppi_weights(rewards, config.gamma)
+    new_mean = np.einsum("s,sha->ha", weights, sequences)
+    best = int(np.argmax(rewards))
+    return new_mean, {"rewards": rewards, "best_reward": float(rewards[best]), "best_prediction": predicted[best]}
+
+
+def cem_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost: CostFunction, config: CEMConfig,
+             rng: np.random.Generator, previous_mean: np.ndarray | None = None,
+             past_action: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+    """Cross-entropy method: sample, keep the elite fraction, refit mean and std, for ``iterations`` rounds."""
+    std = np.tile(np.asarray(config.initial_std, dtype=np.float64), (config.horizon, 1))
+    mean = warm_start(previous_mean, config.horizon, std.shape[1])
+    past = np.zeros(std.shape[1]) if past_action is None else np.asarray(past_action, dtype=np.float64)
+    elites = max(1, int(round(config.samples * config.elite_fraction)))
+    best_reward, best_prediction = -np.inf, None
+    for _ in range(config.iterations):
+        sequences = np.clip(mean[None] + rng.standard_normal((config.samples, *mean.shape)) * std,
+                            config.action_low, config.action_high)
+        rewards, predicted = _evaluate(model, context, past, sequences, goal, cost)
+        order = np.argsort(rewards)[::-1][:elites]
+        mean, std = sequences[order].mean(axis=0), sequences[order].std(axis=0)
+        if rewards[order[0]] > best_reward:
+            best_reward, best_prediction = float(rewards[order[0]]), predicted[order[0]]
+    return mean, {"best_reward": best_reward, "best_prediction": best_prediction}
