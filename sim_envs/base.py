@@ -113,6 +113,37 @@ class VP2Env(gym.Env):
         return np.clip(action, -1.0, 1.0)
 
 
+class CorpusEnv(VP2Env):
+    """An env of the action-free pretraining corpus: a MuJoCo ``model``/``data`` pair and one ``_renderer``, exact
+    physics-state save/restore, and no benchmark task (score 0, success False unless a subclass knows better)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    _renderer = None
+
+    def _render_frame(self) -> np.ndarray:
+        return self._renderer.render(self.data)
+
+    def get_state(self) -> np.ndarray:
+        return get_physics_state(self.model, self.data)
+
+    def set_state(self, state: np.ndarray) -> None:
+        size = physics_state_size(self.model)
+        set_physics_state(self.model, self.data, check_state_size(state, size, self.spec.id if self.spec else "env"))
+        self._frame = None
+
+    def score(self, goal_state: np.ndarray) -> float:
+        return 0.0
+
+    def success(self, goal_state: np.ndarray | None = None) -> bool:
+        return False
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
 # MuJoCo's full integration state: time, qpos, qvel, act, warm start, controls, applied forces, mocap, equality flags.
 PHYSICS_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 

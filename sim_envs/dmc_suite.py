@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sim_envs.base import VP2Env, check_state_size, get_physics_state, physics_state_size, set_physics_state
+from sim_envs.base import CorpusEnv
 from sim_envs.render import FreeCamera, RenderConfig, Renderer
 
 FRAME_SECONDS = 0.05
@@ -21,7 +21,7 @@ def dmc_task_names() -> tuple[tuple[str, str], ...]:
     return tuple(suite.ALL_TASKS)
 
 
-class DMCSuiteEnv(VP2Env):
+class DMCSuiteEnv(CorpusEnv):
     def __init__(self, domain: str, task: str, render_mode: str | None = "rgb_array"):
         from dm_control import suite
 
@@ -38,7 +38,6 @@ class DMCSuiteEnv(VP2Env):
         self.data = self._env.physics.data.ptr
         camera = 0 if self.model.ncam else FreeCamera(distance=3.0, azimuth=90.0, elevation=-20.0, lookat=(0, 0, 0.5))
         self._renderer = Renderer(self.model, RenderConfig(camera=camera, visible_geom_groups=(0, 1, 2)))
-        self._physics_size = physics_state_size(self.model)
         self._time_step = None
 
     def _reset_task(self, rng: np.random.Generator) -> None:
@@ -53,26 +52,5 @@ class DMCSuiteEnv(VP2Env):
                 self._time_step = self._env.reset()
         mujoco.mj_forward(self.model, self.data)
 
-    def _render_frame(self) -> np.ndarray:
-        return self._renderer.render(self.data)
-
     def _observation_state(self) -> np.ndarray:
         return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in self._time_step.observation.values()])
-
-    def get_state(self) -> np.ndarray:
-        return get_physics_state(self.model, self.data)
-
-    def set_state(self, state: np.ndarray) -> None:
-        set_physics_state(self.model, self.data, check_state_size(state, self._physics_size, "dm_control task"))
-        self._frame = None
-
-    def score(self, goal_state: np.ndarray) -> float:
-        return 0.0
-
-    def success(self, goal_state: np.ndarray | None = None) -> bool:
-        return False
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None

@@ -55,8 +55,8 @@ class PushScene:
 
 
 @contextlib.contextmanager
-def _quiet_robosuite_import():
-    """robosuite warns at import about optional extras (macros file, robosuite_models, mink) this scene never uses."""
+def quiet_robosuite_import():
+    """robosuite warns about optional extras (macros file, robosuite_models, mink) we never use, and logs each reset."""
     logging.disable(logging.WARNING)
     try:
         yield
@@ -65,7 +65,7 @@ def _quiet_robosuite_import():
 
 
 def _robosuite_task_xml() -> str:
-    with _quiet_robosuite_import():
+    with quiet_robosuite_import():
         import robosuite  # noqa: F401
     from robosuite.models.arenas import TableArena
     from robosuite.models.bases import robot_base_factory

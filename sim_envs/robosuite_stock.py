@@ -6,34 +6,22 @@ shadows), not from robosuite's renderer. Not benchmark tasks: success is robosui
 """
 from __future__ import annotations
 
-import contextlib
-import logging
-
 import mujoco
 import numpy as np
 
-from sim_envs.base import VP2Env, check_state_size, get_physics_state, physics_state_size, set_physics_state
+from sim_envs.base import CorpusEnv
 from sim_envs.render import RenderConfig, Renderer
-from sim_envs.robosuite_scene import RENDER_GROUP, draw_robot_with_collision_hulls
+from sim_envs.robosuite_scene import RENDER_GROUP, draw_robot_with_collision_hulls, quiet_robosuite_import
 
 from sim_envs.registry import ROBOSUITE_STOCK_TASKS as STOCK_TASKS
 CONTROL_FREQUENCY_HZ = 5
 
 
-@contextlib.contextmanager
-def _quiet():
-    logging.disable(logging.WARNING)
-    try:
-        yield
-    finally:
-        logging.disable(logging.NOTSET)
-
-
-class RobosuiteStockEnv(VP2Env):
+class RobosuiteStockEnv(CorpusEnv):
     def __init__(self, task: str, render_mode: str | None = "rgb_array"):
         if task not in STOCK_TASKS:
             raise ValueError(f"unknown robosuite task {task!r}; valid choices: {', '.join(STOCK_TASKS)}")
-        with _quiet():
+        with quiet_robosuite_import():
             import robosuite
             from robosuite.controllers import load_part_controller_config
             from robosuite.controllers.composite.composite_controller_factory import (
@@ -55,7 +43,6 @@ class RobosuiteStockEnv(VP2Env):
         state_dim = len(self._flat_observation())
         super().__init__(action_dim=4, state_dim=state_dim, render_mode=render_mode)
         self._renderer = Renderer(self.model, RenderConfig(camera="agentview", visible_geom_groups=(RENDER_GROUP,)))
-        self._physics_size = physics_state_size(self.model)
 
     def _flat_observation(self) -> np.ndarray:
         keys = sorted(k for k, v in self._robosuite_obs.items() if np.ndim(v) <= 1)
@@ -64,7 +51,7 @@ class RobosuiteStockEnv(VP2Env):
     def _reset_task(self, rng: np.random.Generator) -> None:
         # robosuite's placement samplers share env.rng: reseed that generator in place.
         self._env.rng.bit_generator.state = np.random.default_rng(int(rng.integers(2**63))).bit_generator.state
-        with _quiet():
+        with quiet_robosuite_import():
             self._robosuite_obs = self._env.reset()
         mujoco.mj_forward(self.model, self.data)
 
@@ -72,27 +59,12 @@ class RobosuiteStockEnv(VP2Env):
         self._robosuite_obs, *_ = self._env.step(action)
         mujoco.mj_forward(self.model, self.data)
 
-    def _render_frame(self) -> np.ndarray:
-        return self._renderer.render(self.data)
-
     def _observation_state(self) -> np.ndarray:
         return self._flat_observation()
-
-    def get_state(self) -> np.ndarray:
-        return get_physics_state(self.model, self.data)
-
-    def set_state(self, state: np.ndarray) -> None:
-        set_physics_state(self.model, self.data, check_state_size(state, self._physics_size, "robosuite task"))
-        self._frame = None
-
-    def score(self, goal_state: np.ndarray) -> float:
-        return 0.0
 
     def success(self, goal_state: np.ndarray | None = None) -> bool:
         return bool(self._env._check_success())
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        super().close()
         self._env.close()
