@@ -20,6 +20,7 @@ import numpy as np
 
 from data_gen import dataset
 from data_gen.policies import NoiseConfig
+from sim_envs.base import SimulationUnstableError
 
 RUN_FILE = "run.json"
 # Fields that define a collection's content: a resume must match them exactly.
@@ -131,16 +132,20 @@ def collect_episode(config: CollectConfig, index: int) -> dataset.Episode:
         policy.reset(env, np.random.default_rng(policy_seed), index)
         initial = env.unwrapped.get_state()
         actions, states, images, observation_states = [], [initial], [observation["image"]], [observation["state"]]
-        solved = False
+        solved, unstable = False, False
         for _ in range(config.steps):
             action = np.asarray(policy.act(env, observation), dtype=np.float32)
-            observation, *_ = env.step(action)
+            try:
+                observation, *_ = env.step(action)
+            except SimulationUnstableError:
+                unstable = True  # MuJoCo reset the scene mid-episode: retry this slot with the next attempt's seeds
+                break
             actions.append(action)
             states.append(env.unwrapped.get_state())
             images.append(observation["image"])
             observation_states.append(observation["state"])
             solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
-        if policy.accept(env, initial):
+        if not unstable and policy.accept(env, initial):
             return dataset.Episode(env_id, index, reset_seed, np.stack(actions), np.stack(states), np.stack(images),
                                    np.stack(observation_states), attempts=attempt + 1, solved=bool(solved),
                                    policy=policy_name)

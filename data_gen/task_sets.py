@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
-from sim_envs.base import EPISODE_STEPS
+from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 
 TASK_SET_FORMAT = "adaworld-robot/task-set"
 TASK_SET_VERSION = 1
@@ -77,9 +77,12 @@ def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_att
         policy.reset(env, np.random.default_rng(seed), index)
         initial = env.unwrapped.get_state()
         solved = False
-        for _ in range(EPISODE_STEPS):
-            observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
-            solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
+        try:
+            for _ in range(EPISODE_STEPS):
+                observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
+                solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
+        except SimulationUnstableError:
+            continue  # never a goal: try the next seed
         usable = policy.accept(env, initial) if env.unwrapped.goal_conditioned else solved
         if usable:
             goal = env.unwrapped.get_state()

@@ -16,6 +16,10 @@ import numpy as np
 EPISODE_STEPS = 15  # the VP² protocol: one zero action after reset, then 14 planned ones
 
 
+class SimulationUnstableError(RuntimeError):
+    """MuJoCo hit NaN/huge accelerations and reset its data: the step's outcome is not physics, never an observation."""
+
+
 class VP2Env(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
     goal_conditioned = False  # True when success is only defined against a goal state (robosuite push)
@@ -76,6 +80,7 @@ class VP2Env(gym.Env):
     def step(self, action):
         action = self._validate_action(action)
         self._apply_action(action)
+        self._check_stable()
         self._steps += 1
         observation = self._observation()
         info = self._info()
@@ -101,6 +106,17 @@ class VP2Env(gym.Env):
             info["score"] = self.score(self._goal_state)
             info["success"] = self.success(self._goal_state)
         return info
+
+    def _check_stable(self) -> None:
+        data = getattr(self, "data", None)
+        if data is None:
+            return
+        warning = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        if warning.number:
+            warning.number = 0
+            name = self.spec.id if self.spec else type(self).__name__
+            raise SimulationUnstableError(f"{name}: the simulation went unstable at step {self._steps + 1} "
+                                          "(MuJoCo reset it); discard this episode")
 
     def _validate_action(self, action) -> np.ndarray:
         action = np.asarray(action, dtype=np.float64)
