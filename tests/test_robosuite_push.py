@@ -61,3 +61,15 @@ def test_textures_are_part_of_the_state(env):
     env.reset(seed=5)
     env.set_state(saved)
     np.testing.assert_array_equal(env.render(), frame)
+
+
+def test_an_unstable_step_raises_instead_of_returning_a_reset_scene(env):
+    import mujoco
+
+    from sim_envs.base import SimulationUnstableError
+
+    env.reset(seed=0)
+    env.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1  # what mj_step records when it resets the data
+    with pytest.raises(SimulationUnstableError, match="unstable at step 1"):
+        env.step(np.zeros(4, np.float32))
+    env.step(np.zeros(4, np.float32))  # the next step is judged afresh
