@@ -1,8 +1,9 @@
 """Benchmark task sets: fixed instances (env id, seed, initial state, goal state, goal image) in one file per env.
 
 An instance is made by resetting the env with its seed and running the noise-free scripted policy for one episode
-(15 steps); the final state is the goal, so every goal is reachable within an episode, and the goal image is rendered
-from it. Everything derives from the suite seed, the env id and the instance index, so the same command writes the
+(15 steps; longer for the two slowest RoboDesk tasks, see GOAL_SEARCH_STEPS): the final state of an accepted push, or
+the first solved state of a success-defined task, is the goal, so every goal is reachable, and the goal image is
+rendered from it. Everything derives from the suite seed, the env id and the instance index, so the same command writes the
 same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a file whose
 version or env no longer matches.
 """
@@ -57,7 +58,7 @@ class TasksConfig:
         "flag": "--env", "repeat": True, "help": "only these env ids of the suite (repeat --env)"})
     instances: int = field(default=0, metadata={"help": "instances per env (0: the suite's count)"})
     seed: int = field(default=0, metadata={"help": "suite seed; instance seeds derive from it and the env id"})
-    max_attempts: int = field(default=100, metadata={"help": "seeds tried per instance for a usable goal"})
+    max_attempts: int = field(default=400, metadata={"help": "seeds tried per instance for a usable goal"})
     out: str = field(default="tasks", metadata={"help": "folder for one task file per env"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
@@ -70,22 +71,33 @@ def instance_seed(suite_seed: int, env_id: str, index: int, attempt: int) -> int
     return int(np.random.SeedSequence([suite_seed, zlib.crc32(env_id.encode()), index, attempt]).generate_state(1)[0])
 
 
+# Tasks whose scripts need longer than an episode to reach success (the slide's friction slows the hand to ~4 cm
+# per step; pulling the drawer folds the elbow onto its limit): their goals are searched over this many steps.
+GOAL_SEARCH_STEPS = {"vp2/RoboDesk-OpenSlide-v0": 2 * EPISODE_STEPS, "vp2/RoboDesk-OpenDrawer-v0": 2 * EPISODE_STEPS}
+
+
 def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_attempts: int) -> TaskInstance:
+    """The first seed whose scripted run gives a usable goal. Goal-conditioned tasks (robosuite push) take the final
+    state if the policy accepts the push; success-defined tasks take the first solved state, so the goal image
+    always shows the task solved (a button can be pressed and spring back before the episode ends)."""
+    unwrapped = env.unwrapped
     for attempt in range(max_attempts):
         seed = instance_seed(suite_seed, env_id, index, attempt)
         observation, _ = env.reset(seed=seed)
         policy.reset(env, np.random.default_rng(seed), index)
-        initial = env.unwrapped.get_state()
-        solved = False
+        initial = unwrapped.get_state()
+        goal = None
         try:
-            for _ in range(EPISODE_STEPS):
+            for _ in range(GOAL_SEARCH_STEPS.get(env_id, EPISODE_STEPS)):
                 observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
-                solved = solved or (not env.unwrapped.goal_conditioned and env.unwrapped.success())
+                if not unwrapped.goal_conditioned and unwrapped.success():
+                    goal = unwrapped.get_state()
+                    break
         except SimulationUnstableError:
             continue  # never a goal: try the next seed
-        usable = policy.accept(env, initial) if env.unwrapped.goal_conditioned else solved
-        if usable:
-            goal = env.unwrapped.get_state()
+        if unwrapped.goal_conditioned and policy.accept(env, initial):
+            goal = unwrapped.get_state()
+        if goal is not None:
             return TaskInstance(env_id, index, seed, initial, goal, env.render())
     raise TaskSetError(f"{env_id} instance {index}: the scripted policy found no usable goal in {max_attempts} seeds")
 

@@ -13,8 +13,14 @@ def _metaworld_env_ids() -> tuple[str, ...]:
     return (*(f"vp2/MetaWorld-{name}-v0" for name in METAWORLD_TASKS), *(f"mw/{task}" for task in METAWORLD_V3_TASKS))
 
 
+def _robodesk_env_ids() -> tuple[str, ...]:
+    from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID
+
+    return tuple(TASK_OF_ENV_ID)
+
+
 def scripted_env_ids() -> tuple[str, ...]:
-    return ("vp2/RobosuitePush-v0", *_metaworld_env_ids())
+    return ("vp2/RobosuitePush-v0", *_robodesk_env_ids(), *_metaworld_env_ids())
 
 
 def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
@@ -29,6 +35,10 @@ def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
         from data_gen.policies.robosuite_pusher import RobosuitePusher
 
         policy = RobosuitePusher()
+    elif env_id in _robodesk_env_ids():
+        from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID, RoboDeskScript
+
+        policy = RoboDeskScript(TASK_OF_ENV_ID[env_id])
     elif env_id in _metaworld_env_ids():
         from data_gen.policies.metaworld_experts import MetaWorldExpert, metaworld_task_of
 

@@ -1,0 +1,74 @@
+"""How often each RoboDesk script solves its task within one 15-step episode, noise-free and perturbed.
+
+Seeds are drawn as ``data-gen tasks`` draws them (``instance_seed(suite seed, env id, index, attempt 0)``), each
+episode runs from ``reset(seed)`` as there, and success counts at any step. Perturbed rows add plain Gaussian action
+noise (``Perturbed(policy, NoiseConfig(std, beta=0))``), the protocol's 0.1 and 0.2 for the training data.
+
+    .venv/bin/python benchmarks/bench_scripted_policies.py [--seeds 50] [--task open_slide ...]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import sim_envs
+import numpy as np
+
+from data_gen.policies.base import NoiseConfig, Perturbed
+from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID, RoboDeskScript
+from data_gen.task_sets import instance_seed
+from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
+
+NOISE_STDS = (0.1, 0.2)
+
+
+def steps_to_success(env, policy, seed: int, index: int) -> int | None:
+    """The first step (1-based) at which the task is solved, or None if it never is within the episode (an
+    episode whose simulation went unstable counts as unsolved, as collection discards it)."""
+    observation, _ = env.reset(seed=seed)
+    policy.reset(env, np.random.default_rng(seed), index)
+    for step in range(1, EPISODE_STEPS + 1):
+        try:
+            observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
+        except SimulationUnstableError:
+            return None
+        if env.unwrapped.success():
+            return step
+    return None
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, default=50, help="episodes per task and noise level")
+    parser.add_argument("--suite-seed", type=int, default=0, help="suite seed the instance seeds derive from")
+    parser.add_argument("--task", action="append", choices=sorted(TASK_OF_ENV_ID.values()),
+                        help="only these tasks (repeat); default all seven")
+    args = parser.parse_args()
+    tasks = args.task or list(TASK_OF_ENV_ID.values())
+    env_of_task = {task: env_id for env_id, task in TASK_OF_ENV_ID.items()}
+
+    header = (f"{'task':<26} {'success_pct':>11} {'mean_steps':>10} "
+              + " ".join(f"{f'std {std} pct':>12}" for std in NOISE_STDS) + f" {'s/episode':>9}")
+    print(header)
+    print("-" * len(header))
+    for task in tasks:
+        env_id = env_of_task[task]
+        env = sim_envs.make(env_id)
+        seeds = [instance_seed(args.suite_seed, env_id, index, 0) for index in range(args.seeds)]
+        start = time.perf_counter()
+        clean = [steps_to_success(env, RoboDeskScript(task), seed, i) for i, seed in enumerate(seeds)]
+        seconds = (time.perf_counter() - start) / len(seeds)
+        perturbed = []
+        for std in NOISE_STDS:
+            policy = Perturbed(RoboDeskScript(task), NoiseConfig(std=std, beta=0.0))
+            perturbed.append([steps_to_success(env, policy, seed, i) for i, seed in enumerate(seeds)])
+        env.close()
+        solved = [s for s in clean if s is not None]
+        mean_steps = f"{np.mean(solved):.1f}" if solved else "-"
+        rates = " ".join(f"{100.0 * np.mean([s is not None for s in run]):>12.0f}" for run in perturbed)
+        print(f"{task:<26} {100.0 * len(solved) / len(clean):>11.0f} {mean_steps:>10} {rates} {seconds:>9.2f}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()

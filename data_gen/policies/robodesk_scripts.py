@@ -1,0 +1,253 @@
+"""Scripted proportional controllers for the seven RoboDesk tasks (the VP² protocol's "Training data": per-task
+proportional-controller scripts, run with Gaussian action noise for the training set and noise-free for the goals).
+
+Each script is a short list of fingertip waypoints computed from privileged simulator state (button, handle and
+block positions) and walked in order: every step the action is the gain times the remaining offset, clipped to
+[-1, 1] (one action unit moves the hand ~0.08 m per step, so a gain of 10 covers most of a short offset in one
+step), and the next waypoint starts once the fingertips are within its tolerance; the last one is held. The point
+controlled is the fingertips, not the end-effector site: the hand's tilt is not controlled by the action and varies
+from reset to reset, and the tips touch things ~5 cm beyond the site. The gripper stays closed (the narrowest hand)
+unless a waypoint opens it; the wrist stays still unless a waypoint turns the fingers across some axis.
+
+- push_{red,green,blue}: above the button, down through its top, then a gentle press held to the end.
+- open_slide: in front of the slide handle and to its left, into line with it, then along +x (the slide joint's
+  axis). Pushing the slide is slow (its joint has 5 N of friction loss; the hand moves ~0.036 m per step against
+  it instead of ~0.08), so the 0.35-0.55 m the slide must travel rarely fit in one episode.
+- open_drawer: fingers open across the handle's bar (wrist turned), down around it from above (it sits in front of
+  the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot soon
+  folds the elbow onto its joint limit, where the hand stalls or rides up off the bar: few episodes open it.
+- upright_block_off_table / flat_block_off_table: beside the block on its -x side, down to a low contact height,
+  then along +x off the desk's right edge, following the block's y. The ball and the other block lie at lower x
+  or other y, so a push along x leaves them alone.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_gen.policies.base import Policy
+
+TASK_OF_ENV_ID = {
+    "vp2/RoboDesk-PushRed-v0": "push_red",
+    "vp2/RoboDesk-PushGreen-v0": "push_green",
+    "vp2/RoboDesk-PushBlue-v0": "push_blue",
+    "vp2/RoboDesk-OpenSlide-v0": "open_slide",
+    "vp2/RoboDesk-OpenDrawer-v0": "open_drawer",
+    "vp2/RoboDesk-UprightBlockOffTable-v0": "upright_block_off_table",
+    "vp2/RoboDesk-FlatBlockOffTable-v0": "flat_block_off_table",
+}
+
+DESK_TOP_Z = 0.76  # the desk top's upper face
+DESK_FRONT_Y = 0.575  # the desk top's front edge (the robot stands at lower y)
+DESK_RIGHT_X = 0.6  # the desk top's +x edge
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    position: tuple[float, float, float]  # fingertip target, metres
+    tolerance_m: float = 0.02  # the next waypoint starts once the fingertips are this close ...
+    settle_steps: int = 0  # ... and have stayed this many more steps (e.g. for the fingers to close)
+    gripper: float = -1.0  # -1 closed (the narrowest hand), 1 open
+    speed: float = 1.0  # largest |action| per axis on the way here
+    fingers_across: tuple[float, float, float] | None = None  # turn the wrist so the fingers open across this axis
+
+
+@dataclass(frozen=True)
+class RoboDeskScriptConfig:
+    gain: float = 10.0  # action per metre of remaining offset
+    wrist_rad_per_action: float = 0.64  # how far action[3] = 1 turns the wrist in one step
+    edge_clearance_m: float = 0.05  # below DESK_TOP_Z + this, the hand stays in front of the desk's edge
+    edge_margin_m: float = 0.02  # ... by this much
+    # push_*: approach height above the button's top, and how far below its top the hand aims while pressing
+    button_approach_m: float = 0.1
+    button_press_m: float = 0.08  # deep enough that the press saturates the action
+    button_sunk_m: float = 0.0  # fingertip centre this far below the button's rest top: pressed
+    button_hold_speed: float = 0.3  # |action| while holding it down
+    # open_slide: start in front of the handle and to its left, then push it along +x
+    slide_start_x_m: float = 0.06
+    slide_start_y_m: float = 0.06
+    slide_start_tolerance_m: float = 0.05
+    slide_line_tolerance_m: float = 0.02
+    slide_height_m: float = 0.0  # above the handle site (the handle bar spans ±8 cm)
+    slide_contact_x_m: float = 0.03  # fingertip centre to the handle's centre while pushing
+    slide_open_qpos: float = 0.6  # push until the slide joint would be here (success needs > 0.55)
+    # open_drawer: grasp the handle's bar from above, fingers open across it, then pull
+    drawer_grasp_z_m: float = -0.025  # fingertips below the bar's centre: the bar sits between the finger pads
+    drawer_approach_m: float = 0.08  # above the grasp point before descending
+    drawer_pull_z_m: float = 0.0  # the pull aims this far below the grasp: pulling towards the robot lifts the hand
+    drawer_pull_speed: float = 1.0
+    drawer_open_qpos: float = -0.3  # pull until the drawer joint would be here (success needs < -0.2)
+    # *_block_off_table: pre-push clearance on the block's -x side, contact height above the desk, push overshoot
+    block_contact_x_m: float = 0.04
+    # (fingertip height above the desk before the push, its tolerance, the push's target height): the push aims
+    # low because the extending arm tends to lift the hand; the flat block is 3 cm tall, the upright one 18 cm
+    flat_block_heights: tuple[float, float, float] = (0.012, 0.008, 0.008)
+    upright_block_heights: tuple[float, float, float] = (0.04, 0.02, 0.02)
+    block_approach_m: float = 0.1
+    push_beyond_edge_m: float = 0.2
+
+
+class RoboDeskScript(Policy):
+    """The noise-free scripted controller of one RoboDesk task (see the module docstring)."""
+
+    def __init__(self, task: str, config: RoboDeskScriptConfig | None = None):
+        if task not in PLANNERS:
+            raise ValueError(f"no RoboDesk script for {task!r}; valid tasks: {', '.join(PLANNERS)}")
+        self.task = task
+        self.config = config or RoboDeskScriptConfig()
+
+    def reset(self, env, rng, episode_index):
+        super().reset(env, rng, episode_index)
+        self._current, self._settled = 0, 0
+
+    def act(self, env, observation):
+        cfg, desk = self.config, env.unwrapped
+        # Re-planned every step from the current state, so a pushed block's line is followed; the handles' push
+        # and pull targets are the same from any state (handle position minus joint position is constant).
+        self.waypoints = PLANNERS[self.task](desk, cfg)
+        tips = fingertips(desk)
+        while self._current < len(self.waypoints) - 1:
+            waypoint = self.waypoints[self._current]
+            if np.linalg.norm(np.subtract(waypoint.position, tips)) >= waypoint.tolerance_m:
+                break
+            if self._settled < waypoint.settle_steps:
+                self._settled += 1
+                break
+            self._current, self._settled = self._current + 1, 0
+        waypoint = self.waypoints[self._current]
+        action = np.zeros(5)
+        push = cfg.gain * np.subtract(waypoint.position, tips)
+        if tips[2] < DESK_TOP_Z + cfg.edge_clearance_m and tips[1] < DESK_FRONT_Y:
+            # Low and in front of the desk (as after some resets): rise before moving in over the edge.
+            push[1] = min(push[1], cfg.gain * (DESK_FRONT_Y - cfg.edge_margin_m - tips[1]))
+        action[:3] = np.clip(push, -waypoint.speed, waypoint.speed)
+        if waypoint.fingers_across is not None:
+            action[3] = wrist_turn(desk, np.asarray(waypoint.fingers_across, dtype=float)) / cfg.wrist_rad_per_action
+        action[4] = waypoint.gripper
+        return np.clip(action, -1.0, 1.0)
+
+
+def wrist_turn(desk, across: np.ndarray) -> float:
+    """Wrist angle (rad) that makes the finger-opening axis perpendicular to ``across``: one Newton step on
+    f·across, where turning the wrist by dθ about its joint axis k moves the finger axis f by (k × f) dθ."""
+    model, data = desk.model, desk.data
+    fingers = data.xpos[model.body("panda0_leftfinger").id] - data.xpos[model.body("panda0_rightfinger").id]
+    fingers /= np.linalg.norm(fingers)
+    axis = data.xaxis[model.joint("panda0_joint7").id]
+    rate = float(np.cross(axis, fingers) @ across)
+    error = float(fingers @ across)
+    if abs(rate) < 1e-3:  # the hand points along ``across``: turning the wrist cannot help
+        return 0.0
+    return -error / rate
+
+
+def fingertips(desk) -> np.ndarray:
+    """Midpoint of the two fingertip capsules: the point that touches things, ~5 cm beyond the end-effector site
+    along the hand (the hand's tilt varies from reset to reset, so the site's offset to the tips does too).
+    An action moves it as it moves the site: over one step the hand's orientation hardly changes."""
+    model, data = desk.model, desk.data
+    tips = []
+    for finger in ("panda0_leftfinger", "panda0_rightfinger"):
+        body = model.body(finger).id
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g]]
+        tips.append(data.geom_xpos[max(geoms, key=lambda g: model.geom_pos[g][2])])  # furthest along the finger
+    return (tips[0] + tips[1]) / 2.0
+
+
+# --- per-task waypoints, from the current state ----------------------------------------------------------------------
+def _body_position(desk, name: str) -> np.ndarray:
+    return desk.data.xpos[desk.model.body(name).id].copy()
+
+
+def _site_position(desk, name: str) -> np.ndarray:
+    return desk.data.site_xpos[desk.model.site(name).id].copy()
+
+
+def _joint_qpos(desk, name: str) -> float:
+    return float(desk.data.qpos[desk.model.joint(name).qposadr[0]])
+
+
+def _button_top(desk, color: str) -> np.ndarray:
+    """Top centre of the button's collision cylinder at rest (unpressed), on the body its joint moves."""
+    model, data = desk.model, desk.data
+    joint = model.joint(f"{color}_button")
+    body = model.jnt_bodyid[joint.id]
+    geom = next(g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g])
+    pressed = float(data.qpos[joint.qposadr[0]]) * model.jnt_axis[joint.id]  # how far it sank
+    return data.geom_xpos[geom] - pressed + np.array([0.0, 0.0, model.geom_size[geom][1]])
+
+
+def _plan_push_button(color: str):
+    def plan(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+        top = _button_top(desk, color)
+        press = top - [0.0, 0.0, cfg.button_press_m]
+        # Once the fingertips are below the rest top (the button sunk), press on gently: a full press drives the
+        # arm along its null space (at the far red button into a wrist limit) until the hand tilts off the button,
+        # and no press at all lets the button's spring lift the hand.
+        pressed_tolerance = cfg.button_press_m - cfg.button_sunk_m
+        return [Waypoint(tuple(top + [0.0, 0.0, cfg.button_approach_m]), 0.03),
+                Waypoint(tuple(press), pressed_tolerance),
+                Waypoint(tuple(press), speed=cfg.button_hold_speed)]
+    return plan
+
+
+def _plan_open_slide(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+    handle = _site_position(desk, "slide_handle")
+    behind = handle + [-cfg.slide_start_x_m, 0.0, cfg.slide_height_m]  # in line with the handle, on its -x side
+    travel = cfg.slide_open_qpos - _joint_qpos(desk, "slide_joint")  # slide_joint moves along +x
+    # Reach the line from in front (lower y), clear of the handle, then push along it.
+    return [Waypoint(tuple(behind - [0.0, cfg.slide_start_y_m, 0.0]), cfg.slide_start_tolerance_m),
+            Waypoint(tuple(behind), cfg.slide_line_tolerance_m),
+            Waypoint(tuple(handle + [travel - cfg.slide_contact_x_m, 0.0, cfg.slide_height_m]))]
+
+
+def _drawer_bar(desk) -> np.ndarray:
+    """Centre of the handle's bar: the drawer capsule that lies furthest towards the robot (lowest y)."""
+    model, data = desk.model, desk.data
+    body = model.body("drawer").id
+    capsules = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body
+                and model.geom_type[g] == 3 and model.geom_contype[g]]  # 3: mjGEOM_CAPSULE
+    return data.geom_xpos[min(capsules, key=lambda g: data.geom_xpos[g][1])].copy()
+
+
+def _plan_open_drawer(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+    grasp = _drawer_bar(desk) + [0.0, 0.0, cfg.drawer_grasp_z_m]
+    travel = cfg.drawer_open_qpos - _joint_qpos(desk, "drawer_joint")  # drawer_joint moves along +y
+    across_bar = (1.0, 0.0, 0.0)  # the bar lies along x
+    return [Waypoint(tuple(grasp + [0.0, 0.0, cfg.drawer_approach_m]), 0.03, gripper=1.0, fingers_across=across_bar),
+            Waypoint(tuple(grasp), 0.015, gripper=1.0, fingers_across=across_bar),
+            Waypoint(tuple(grasp), 0.03, settle_steps=1, gripper=-1.0),
+            Waypoint(tuple(grasp + [0.0, travel, cfg.drawer_pull_z_m]), speed=cfg.drawer_pull_speed)]
+
+
+def _block_half_sizes(desk, block: str) -> np.ndarray:
+    model = desk.model
+    body = model.body(block).id
+    geom = next(g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g])
+    return model.geom_size[geom].copy()
+
+
+def _plan_block_off_table(block: str):
+    def plan(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+        position = _body_position(desk, block)
+        half = _block_half_sizes(desk, block)
+        heights = cfg.upright_block_heights if block == "upright_block" else cfg.flat_block_heights
+        contact_z, tolerance, push_z = heights
+        contact = np.array([position[0] - half[0] - cfg.block_contact_x_m, position[1], DESK_TOP_Z + contact_z])
+        beyond = np.array([DESK_RIGHT_X + cfg.push_beyond_edge_m, position[1], DESK_TOP_Z + push_z])
+        return [Waypoint(tuple(contact + [0.0, 0.0, cfg.block_approach_m]), 0.03),
+                Waypoint(tuple(contact), tolerance),
+                Waypoint(tuple(beyond))]
+    return plan
+
+
+PLANNERS = {
+    "push_red": _plan_push_button("red"),
+    "push_green": _plan_push_button("green"),
+    "push_blue": _plan_push_button("blue"),
+    "open_slide": _plan_open_slide,
+    "open_drawer": _plan_open_drawer,
+    "upright_block_off_table": _plan_block_off_table("upright_block"),
+    "flat_block_off_table": _plan_block_off_table("flat_block"),
+}

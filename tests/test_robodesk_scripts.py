@@ -1,0 +1,69 @@
+"""RoboDesk scripts: each noise-free script still solves its task on one known seed, and `data-gen tasks` uses them.
+
+The seeds are regression fixtures (instance seeds of the robodesk suite, suite seed 0), picked where the script
+succeeds; benchmarks/bench_scripted_policies.py measures how often it does over many seeds.
+"""
+import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
+
+import numpy as np
+import pytest
+
+from data_gen.cli import main as data_gen_main
+from data_gen.policies import NoiseConfig, make_policy, scripted_env_ids
+from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID, RoboDeskScript
+from data_gen.task_sets import load_task_file
+from sim_envs.base import EPISODE_STEPS
+
+# env id -> (reset seed, the step by which the noise-free script has solved the task on it)
+SOLVED_SEEDS = {
+    "vp2/RoboDesk-PushRed-v0": (647870872, 8),
+    "vp2/RoboDesk-PushGreen-v0": (2403061253, 5),
+    "vp2/RoboDesk-PushBlue-v0": (385440657, 4),
+    "vp2/RoboDesk-OpenSlide-v0": (2357525398, 14),
+    "vp2/RoboDesk-OpenDrawer-v0": (1617625566, 12),
+    "vp2/RoboDesk-UprightBlockOffTable-v0": (2699822010, 11),
+    "vp2/RoboDesk-FlatBlockOffTable-v0": (2404236361, 10),
+}
+
+
+def test_every_robodesk_env_has_a_script():
+    assert set(SOLVED_SEEDS) == set(TASK_OF_ENV_ID)
+    for env_id, task in TASK_OF_ENV_ID.items():
+        assert env_id in scripted_env_ids()
+        policy = make_policy("scripted", env_id, NoiseConfig())
+        assert isinstance(policy, RoboDeskScript) and policy.task == task
+
+
+@pytest.mark.parametrize("env_id", sorted(SOLVED_SEEDS))
+def test_noise_free_script_solves_its_task_within_an_episode(env_id):
+    seed, solved_by = SOLVED_SEEDS[env_id]
+    env = sim_envs.make(env_id)
+    policy = make_policy("scripted", env_id, NoiseConfig())
+    observation, _ = env.reset(seed=seed)
+    policy.reset(env, np.random.default_rng(seed), 0)
+    solved_at = None
+    for step in range(1, EPISODE_STEPS + 1):
+        action = np.asarray(policy.act(env, observation), dtype=np.float32)
+        assert action.shape == (5,) and np.all(np.abs(action) <= 1.0)
+        observation, *_ = env.step(action)
+        if env.unwrapped.success():
+            solved_at = step
+            break
+    env.close()
+    assert solved_at is not None and solved_at <= solved_by, f"solved at step {solved_at}, expected by {solved_by}"
+
+
+def test_data_gen_tasks_builds_robodesk_instances(tmp_path):
+    argv = ["tasks", "--suite", "robodesk", "--env", "vp2/RoboDesk-PushRed-v0", "--instances", "2",
+            "--no-progress", "--out", str(tmp_path)]
+    assert data_gen_main(argv) == 0
+    instances = load_task_file(str(tmp_path / "RoboDesk-PushRed-v0.hdf5"))
+    assert len(instances) == 2
+    env = sim_envs.make("vp2/RoboDesk-PushRed-v0")
+    for instance in instances:
+        env.reset(seed=instance.seed)
+        assert not env.unwrapped.success()
+        env.unwrapped.set_state(instance.goal_state)  # the goal is the first solved state
+        assert env.unwrapped.success()
+        np.testing.assert_array_equal(env.render(), instance.goal_image)
+    env.close()
