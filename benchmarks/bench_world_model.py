@@ -32,10 +32,11 @@ def planning_rate(model, batch, horizon, steps, dtype, compiled) -> float:
 
 def training_rate(model, batch, dtype, iterations=5) -> float:
     optimizer = torch.optim.AdamW(model.parameters(), 1e-4)
-    data = {"frames": torch.randint(0, 256, (batch, model.config.memory + 1, 64, 64, 3), dtype=torch.uint8),
-            "actions": torch.randn(batch, model.config.action_dim)}
     if isinstance(model, LatentActionModel):
-        data = {"frames": data["frames"][:, :2]}
+        data = {"frames": torch.randint(0, 256, (batch, 2, 64, 64, 3), dtype=torch.uint8)}
+    else:
+        data = {"frames": torch.randint(0, 256, (batch, model.config.memory + 1, 64, 64, 3), dtype=torch.uint8),
+                "actions": torch.randn(batch, model.config.action_dim)}
     model.train()
     for i in range(iterations + 1):
         if i == 1:
