@@ -69,7 +69,7 @@ def test_the_kl_term_follows_beta():
         losses.append((loss.item(), logs["reconstruction_mse"], logs["kl"]))
     (loss0, rec0, kl0), (loss1, rec1, kl1) = losses
     assert loss0 == pytest.approx(rec0) and kl0 > 0
-    assert loss1 == pytest.approx(rec1 + kl1, rel=1e-5)
+    assert loss1 == pytest.approx(rec1 + kl1 / (64 * 64 * 3), rel=1e-5)  # β weighs a pixel-summed likelihood
 
 
 def test_discrete_lam_uses_its_codebook():
