@@ -22,7 +22,7 @@ SOLVED_SEEDS = {
     "vp2/RoboDesk-OpenSlide-v0": (2357525398, 14),
     "vp2/RoboDesk-OpenDrawer-v0": (1617625566, 12),
     "vp2/RoboDesk-UprightBlockOffTable-v0": (2699822010, 11),
-    "vp2/RoboDesk-FlatBlockOffTable-v0": (2404236361, 10),
+    "vp2/RoboDesk-FlatBlockOffTable-v0": (2404236361, 11),
 }
 
 

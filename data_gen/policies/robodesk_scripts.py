@@ -17,8 +17,16 @@ unless a waypoint opens it; the wrist stays still unless a waypoint turns the fi
   the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot soon
   folds the elbow onto its joint limit, where the hand stalls or rides up off the bar: few episodes open it.
 - upright_block_off_table / flat_block_off_table: beside the block on its -x side, down to a low contact height,
-  then along +x off the desk's right edge, following the block's y. The ball and the other block lie at lower x
-  or other y, so a push along x leaves them alone.
+  then along +x off the desk's right edge. The ball lies at lower x and the other block at other y (the upright
+  block at reset y 0.785-0.835, the flat one at 0.635-0.705), so a straight push along x mostly leaves them alone.
+  The flat block's push aims 1 cm below the desk top, because the extending arm lifts the hand by ~3 cm towards the
+  edge, enough to ride over the 3 cm block; its line is the pushed face's centre moved across the face against the
+  block's yaw (a push at the centre of a yawed face turns it further, until the hand slips past it or it sweeps
+  sideways into the upright block), and never closer to the upright block's reset y than that block's half-width
+  plus 3 cm. The upright block's push follows its y and solves about half the episodes: with the desk's friction
+  of 1 the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm, and the hand cannot get that low, nor
+  low enough to push the toppled block on (4.6 cm tall), wherever the flat block lies below its wrist: the hand's
+  reset tilt puts the wrist up to ~11 cm towards the robot (-y) of the fingertips and ~1 cm below them.
 """
 from __future__ import annotations
 
@@ -27,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_gen.policies.base import Policy
+from sim_envs.robodesk_scene import BLOCKS
 
 TASK_OF_ENV_ID = {
     "vp2/RoboDesk-PushRed-v0": "push_red",
@@ -78,15 +87,19 @@ class RoboDeskScriptConfig:
     drawer_pull_z_m: float = 0.0  # the pull aims this far below the grasp: pulling towards the robot lifts the hand
     drawer_pull_speed: float = 1.0
     drawer_open_qpos: float = -0.3  # pull until the drawer joint would be here (success needs < -0.2)
-    # *_block_off_table: pre-push clearance on the block's -x side, contact height above the desk, push overshoot
+    # *_block_off_table: pre-push clearance on the block's -x side, approach height, push overshoot
     block_contact_x_m: float = 0.04
-    # (fingertip height above the desk before the push, its tolerance, the push's target height): the push aims
-    # low because the extending arm tends to lift the hand; the flat block is 3 cm tall, the upright one 18 cm
-    flat_block_heights: tuple[float, float, float] = (0.012, 0.008, 0.008)
-    upright_block_heights: tuple[float, float, float] = (0.04, 0.02, 0.02)
     block_approach_m: float = 0.1
     push_beyond_edge_m: float = 0.2
-
+    # (fingertip height above the desk before the push, its tolerance, the push's target height): the push aims
+    # low because the extending arm lifts the hand (by ~3 cm towards the desk's edge, enough to ride over the 3 cm
+    # flat block); the flat block is 3 cm tall, the upright one 18 cm
+    flat_block_heights: tuple[float, float, float] = (0.012, 0.015, -0.01)
+    upright_block_heights: tuple[float, float, float] = (0.04, 0.02, 0.02)
+    # flat_block_off_table: the push line moves across the block's -x face against its yaw ...
+    block_steer_m_per_rad: float = 0.15  # ... by this much per radian of yaw ...
+    block_steer_margin_m: float = 0.01  # ... up to the face's half-width less this
+    block_clear_y_m: float = 0.03  # and keeps this far (plus its half-width) from the upright block's reset y
 
 class RoboDeskScript(Policy):
     """The noise-free scripted controller of one RoboDesk task (see the module docstring)."""
@@ -228,14 +241,47 @@ def _block_half_sizes(desk, block: str) -> np.ndarray:
     return model.geom_size[geom].copy()
 
 
+def _block_axes(desk, block: str) -> np.ndarray:
+    """(3, 3) the block's body axes as columns, in world coordinates."""
+    return desk.data.xmat[desk.model.body(block).id].reshape(3, 3).copy()
+
+
+def _push_face(desk, block: str) -> tuple[np.ndarray, float, float]:
+    """The block's body axis closest to world +x (turned to point along +x), the half-size along it, and the
+    half-size across it in the desk plane: the pushed face is the one at -axis · half."""
+    axes, half = _block_axes(desk, block), _block_half_sizes(desk, block)
+    along = int(np.argmax(np.abs(axes[0])))
+    across = max((i for i in range(3) if i != along), key=lambda i: abs(axes[1, i]))
+    return axes[:, along] * np.sign(axes[0, along]), float(half[along]), float(half[across])
+
+
+def _flat_push_line_y(desk, cfg: RoboDeskScriptConfig) -> float:
+    """The y at which to push the flat block's -x face: the face's centre, moved across it against the block's
+    yaw. A push at the centre of a yawed face turns the block further and steers it sideways (until the hand
+    slips past it or it sweeps into the upright block); pushing on the side the face leads by turns it back. The
+    line never comes within the upright block's half-width plus a clearance of that block's reset y (the upright
+    block lies at higher y: reset y 0.785-0.835 against the flat block's 0.635-0.705)."""
+    position = _body_position(desk, "flat_block")
+    axis, half_along, half_across = _push_face(desk, "flat_block")
+    yaw = float(np.arctan2(axis[1], axis[0]))
+    limit = max(0.0, half_across - cfg.block_steer_margin_m)
+    y = float(position[1] - half_along * axis[1]) + float(np.clip(cfg.block_steer_m_per_rad * yaw, -limit, limit))
+    upright_y = float(desk.reset_block_positions[BLOCKS.index("upright_block")][1])
+    return min(y, upright_y - _block_half_sizes(desk, "upright_block")[1] - cfg.block_clear_y_m)
+
+
 def _plan_block_off_table(block: str):
     def plan(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
         position = _body_position(desk, block)
-        half = _block_half_sizes(desk, block)
-        heights = cfg.upright_block_heights if block == "upright_block" else cfg.flat_block_heights
-        contact_z, tolerance, push_z = heights
-        contact = np.array([position[0] - half[0] - cfg.block_contact_x_m, position[1], DESK_TOP_Z + contact_z])
-        beyond = np.array([DESK_RIGHT_X + cfg.push_beyond_edge_m, position[1], DESK_TOP_Z + push_z])
+        if block == "flat_block":
+            contact_z, tolerance, push_z = cfg.flat_block_heights
+            _, half_along, _ = _push_face(desk, block)  # the face the push meets, however the block has turned
+            y = _flat_push_line_y(desk, cfg)
+        else:
+            contact_z, tolerance, push_z = cfg.upright_block_heights
+            half_along, y = _block_half_sizes(desk, block)[0], position[1]
+        contact = np.array([position[0] - half_along - cfg.block_contact_x_m, y, DESK_TOP_Z + contact_z])
+        beyond = np.array([DESK_RIGHT_X + cfg.push_beyond_edge_m, y, DESK_TOP_Z + push_z])
         return [Waypoint(tuple(contact + [0.0, 0.0, cfg.block_approach_m]), 0.03),
                 Waypoint(tuple(contact), tolerance),
                 Waypoint(tuple(beyond))]
