@@ -67,3 +67,22 @@ def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path)
     assert data_gen_main(["preview", str(task_dir / "RobosuitePush-v0.hdf5"), "--out", str(out), "--scale", "1"]) == 0
     sheet = imageio.imread(out)
     assert sheet.shape[0] == 68 and sheet.shape[1] >= 2 * 64
+
+
+SHIPPED = sorted(__import__("glob").glob(str(__import__("pathlib").Path(__file__).parent.parent / "tasks" / "*.hdf5")))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.rsplit("/", 1)[-1])
+def test_shipped_task_sets_still_match_their_envs(path):
+    """A change to an env's dynamics, rendering or reset must bump its -vN and rebuild tasks/: this catches it."""
+    import sim_envs
+
+    instances = load_task_file(path)
+    assert len(instances) in (30, 100)
+    env = sim_envs.make(instances[0].env_id)
+    for instance in (instances[0], instances[-1]):
+        env.reset(seed=instance.seed)
+        np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)
+        env.unwrapped.set_state(instance.goal_state)
+        np.testing.assert_array_equal(env.render(), instance.goal_image)
+    env.close()
