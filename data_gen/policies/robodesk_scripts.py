@@ -23,10 +23,14 @@ unless a waypoint opens it; the wrist stays still unless a waypoint turns the fi
   edge, enough to ride over the 3 cm block; its line is the pushed face's centre moved across the face against the
   block's yaw (a push at the centre of a yawed face turns it further, until the hand slips past it or it sweeps
   sideways into the upright block), and never closer to the upright block's reset y than that block's half-width
-  plus 3 cm. The upright block's push follows its y and solves about half the episodes: with the desk's friction
-  of 1 the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm, and the hand cannot get that low, nor
-  low enough to push the toppled block on (4.6 cm tall), wherever the flat block lies below its wrist: the hand's
-  reset tilt puts the wrist up to ~11 cm towards the robot (-y) of the fingertips and ~1 cm below them.
+  plus 3 cm. The upright block is pushed so (along its y) only where the flat block's reset x lies over 10 cm
+  below its own: with the desk's friction of 1 the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm,
+  and the hand cannot get that low, nor low enough to push the toppled block on (4.6 cm tall), wherever the flat
+  block lies below its wrist (the hand's reset tilt puts the wrist up to ~11 cm towards the robot, -y, of the
+  fingertips and ~1 cm below them). Otherwise it is grasped from above (fingers opening along x, tips 5 cm below
+  its top, the descent ending early where the palm meets the top), carried high along +x, which keeps the hand over
+  the flat block, and let go beyond the edge; the grip often slips and the block topples, mostly far enough along to
+  fall off. Together ~72 % of noise-free episodes (the grasp alone fails where the arm stretches to a far block).
 """
 from __future__ import annotations
 
@@ -100,6 +104,14 @@ class RoboDeskScriptConfig:
     block_steer_m_per_rad: float = 0.15  # ... by this much per radian of yaw ...
     block_steer_margin_m: float = 0.01  # ... up to the face's half-width less this
     block_clear_y_m: float = 0.03  # and keeps this far (plus its half-width) from the upright block's reset y
+    # upright_block_off_table: pushed (as the flat block) only where the flat block's centre lies this far on its
+    # -x side (so the hand's low push line misses it); otherwise grasped from above and carried off the edge
+    upright_push_clear_x_m: float = 0.1
+    upright_grasp_depth_m: float = 0.05  # fingertips below the block's top while grasping
+    upright_grasp_approach_m: float = 0.06  # above the grasp point before descending
+    upright_grasp_tolerance_m: float = 0.03  # loose: the palm may meet the block's top before the tips get there
+    upright_carry_lift_m: float = 0.03  # the carry aims this far above the grasp
+    upright_drop_beyond_edge_m: float = 0.06  # fingertips beyond the desk's +x edge where the gripper opens
 
 class RoboDeskScript(Policy):
     """The noise-free scripted controller of one RoboDesk task (see the module docstring)."""
@@ -288,12 +300,31 @@ def _plan_block_off_table(block: str):
     return plan
 
 
+def _plan_upright_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+    position = _body_position(desk, "upright_block")
+    reset = desk.reset_block_positions  # the choice rests on the reset positions: it holds for the whole episode
+    if reset[BLOCKS.index("upright_block")][0] - reset[BLOCKS.index("flat_block")][0] > cfg.upright_push_clear_x_m:
+        # the flat block lies behind the push line's start
+        return _plan_block_off_table("upright_block")(desk, cfg)
+    # Grasp it from above, fingers opening along x (across y), then carry it over the edge high enough that the
+    # hand (up to ~11 cm towards -y of the tips) passes over the flat block, and open the gripper there.
+    top = position[2] + _block_half_sizes(desk, "upright_block")[2]
+    grasp = np.array([position[0], position[1], top - cfg.upright_grasp_depth_m])
+    drop = np.array([DESK_RIGHT_X + cfg.upright_drop_beyond_edge_m, position[1], grasp[2] + cfg.upright_carry_lift_m])
+    across = (0.0, 1.0, 0.0)
+    return [Waypoint(tuple(grasp + [0.0, 0.0, cfg.upright_grasp_approach_m]), 0.03, gripper=1.0, fingers_across=across),
+            Waypoint(tuple(grasp), cfg.upright_grasp_tolerance_m, gripper=1.0, fingers_across=across),
+            Waypoint(tuple(grasp), 0.03, settle_steps=1, gripper=-1.0),
+            Waypoint(tuple(drop), 0.03),
+            Waypoint(tuple(drop), gripper=1.0)]
+
+
 PLANNERS = {
     "push_red": _plan_push_button("red"),
     "push_green": _plan_push_button("green"),
     "push_blue": _plan_push_button("blue"),
     "open_slide": _plan_open_slide,
     "open_drawer": _plan_open_drawer,
-    "upright_block_off_table": _plan_block_off_table("upright_block"),
+    "upright_block_off_table": _plan_upright_block_off_table,
     "flat_block_off_table": _plan_block_off_table("flat_block"),
 }
