@@ -1,0 +1,33 @@
+"""The simulator oracle plays each sequence from the synced state, exactly as the env would."""
+import numpy as np
+import pytest
+
+import sim_envs
+from vp2_eval.costs import pixel_sse
+from vp2_eval.models import SimulatorModel
+
+
+def test_the_oracle_predicts_what_the_env_does():
+    env = sim_envs.make("vp2/RobosuitePush-v0").unwrapped
+    env.reset(seed=3)
+    state = env.get_state()
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(2, 4, 4))
+    model = SimulatorModel("vp2/RobosuitePush-v0", workers=1)
+    model.sync(state)
+    predicted = model.predict(np.zeros((2, 2, 64, 64, 3)), actions)
+    assert predicted.shape == (2, 4, 64, 64, 3) and predicted.dtype == np.float32
+    for s in range(2):
+        env.set_state(state)
+        expected = [env.render()] + [env.step(a.astype(np.float32))[0]["image"] for a in actions[s, 1:]]
+        np.testing.assert_array_equal((predicted[s] * 255).round().astype(np.uint8), np.stack(expected))
+    model.close()
+    env.close()
+
+
+def test_pixel_sse_sums_every_frame_and_checks_the_goal_size():
+    predicted = np.zeros((2, 3, 64, 64, 3))
+    predicted[1, 2, 0, 0, 0] = 0.5
+    goal = np.zeros((64, 64, 3))
+    np.testing.assert_allclose(pixel_sse(predicted, goal), [0.0, 0.25])
+    with pytest.raises(ValueError, match="goal image has shape"):
+        pixel_sse(predicted, np.zeros((32, 32, 3)))
