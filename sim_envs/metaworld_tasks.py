@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 from metaworld.env_dict import ALL_V3_ENVIRONMENTS
 
-from sim_envs.base import (PHYSICS_STATE, VP2Env, check_state_size, get_physics_state, physics_state_size,
+from sim_envs.base import (VP2Env, check_state_size, get_physics_state, physics_state_size,
                            set_physics_state)
 from sim_envs.render import FreeCamera, RenderConfig, Renderer
 
@@ -271,11 +271,7 @@ class MetaWorldEnv(VP2Env):
             size = np.size(template)
             self._write_entry(entry, template, state[start:start + size].copy())
             start += size
-        physics = np.ascontiguousarray(state[:self._physics_size])
-        set_physics_state(self.model, self.data, physics)
-        # That mj_forward re-solved the warm start (qacc_warmstart, part of the state) from the saved one; restore it,
-        # so the next step starts from exactly the saved state, as it would have without the save.
-        mujoco.mj_setState(self.model, self.data, physics, PHYSICS_STATE)
+        set_physics_state(self.model, self.data, state[:self._physics_size])  # restores the warm start too
         self._frame = None
 
     # --- task logic -----------------------------------------------------------------------------------------------
