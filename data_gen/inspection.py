@@ -82,7 +82,7 @@ def _demo_frames(path: str, index: int) -> np.ndarray:
 def preview(config: PreviewConfig) -> str:
     import imageio.v2 as imageio
 
-    from sim_envs.cli import _write_atomically
+    from sim_envs.cli import write_atomically
 
     os.makedirs(os.path.dirname(os.path.abspath(config.out)), exist_ok=True)
     from data_gen import task_sets
@@ -90,7 +90,7 @@ def preview(config: PreviewConfig) -> str:
     if task_sets.is_task_file(config.file):
         sheet = task_sets.preview_sheet(config.file)
         big = np.kron(sheet, np.ones((config.scale, config.scale, 1), np.uint8))
-        _write_atomically(config.out, lambda tmp: imageio.imwrite(tmp, big, format="png"))
+        write_atomically(config.out, lambda tmp: imageio.imwrite(tmp, big, format="png"))
         print(f"wrote {config.out} (initial | goal image per instance)")
         return config.out
     clips = [_demo_frames(config.file, i) for i in config.demo]
@@ -104,6 +104,6 @@ def preview(config: PreviewConfig) -> str:
         r, c = divmod(i, columns)
         grid[:, r * h:(r + 1) * h, c * w:(c + 1) * w] = clip
     frames = [np.kron(g, np.ones((config.scale, config.scale, 1), np.uint8)) for g in grid]
-    _write_atomically(config.out, lambda tmp: imageio.mimsave(tmp, frames, format="gif", duration=0.2, loop=0))
+    write_atomically(config.out, lambda tmp: imageio.mimsave(tmp, frames, format="gif", duration=0.2, loop=0))
     print(f"wrote {config.out} ({len(clips)} demo(s), {length} frames)")
     return config.out

@@ -29,7 +29,8 @@ def _smooth_random_actions(rng: np.random.Generator, steps: int, dim: int) -> np
     return actions
 
 
-def _write_atomically(path: str, write) -> None:
+def write_atomically(path: str, write) -> None:
+    """Write through a temporary file beside ``path``, then rename: a reader never sees a half-written file."""
     directory = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=directory, suffix=os.path.splitext(path)[1])
     os.close(fd)
@@ -67,7 +68,7 @@ def gallery(config: GalleryConfig) -> list[str]:
         env.close()
         big = [np.kron(f, np.ones((config.scale, config.scale, 1), dtype=np.uint8)) for f in frames]
         path = os.path.join(config.out, env_id.replace("/", "_") + ".gif")
-        _write_atomically(path, lambda tmp: imageio.mimsave(tmp, big, duration=0.25, loop=0))
+        write_atomically(path, lambda tmp: imageio.mimsave(tmp, big, duration=0.25, loop=0))
         tqdm.write(f"{env_id:40s} {config.steps / seconds:6.1f} steps/s  -> {path}")
         written.append(path)
         first_frames.append(frames[0])
@@ -78,7 +79,7 @@ def gallery(config: GalleryConfig) -> list[str]:
         r, c = divmod(i, columns)
         sheet[r * 64:(r + 1) * 64, c * 64:(c + 1) * 64] = frame
     sheet_path = os.path.join(config.out, "contact_sheet.png")
-    _write_atomically(sheet_path, lambda tmp: imageio.imwrite(tmp, np.kron(sheet, np.ones((2, 2, 1), np.uint8))))
+    write_atomically(sheet_path, lambda tmp: imageio.imwrite(tmp, np.kron(sheet, np.ones((2, 2, 1), np.uint8))))
     print(f"contact sheet of first frames: {sheet_path}")
     return written
 
