@@ -17,7 +17,7 @@ from data_gen.inspection import summarize
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="vp2/RobosuitePush-v0")
+    parser.add_argument("--env", default="vp2/RobosuitePush-v1")
     parser.add_argument("--episodes", type=int, default=200, help="episodes timed")
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to compare")

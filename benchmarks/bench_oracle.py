@@ -20,7 +20,7 @@ from vp2_eval.planners import MPPIConfig, mppi_plan
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", default="tasks/RobosuitePush-v0.hdf5", help="a shipped task file")
+    parser.add_argument("--tasks", default="tasks/RobosuitePush-v1.hdf5", help="a shipped task file")
     parser.add_argument("--instances", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--samples", type=int, default=200)

@@ -1,4 +1,4 @@
-"""vp2/RobosuitePush-v0 against stock robosuite configured as the original benchmark, side by side.
+"""vp2/RobosuitePush-v1 against stock robosuite configured as the original benchmark, side by side.
 
 Stock: robosuite 1.5 Lift scene, Panda, OSC_POSITION (±0.05 m per action), 1 Hz control = 500 physics steps of 2 ms
 per action, hard_reset=False, a 64×64 agentview frame at robosuite's default render quality each step.
@@ -64,7 +64,7 @@ def run_stock(steps: int):
 
 
 def run_ours(steps: int):
-    env = sim_envs.make("vp2/RobosuitePush-v0").unwrapped
+    env = sim_envs.make("vp2/RobosuitePush-v1").unwrapped
     obs, _ = env.reset(seed=0)
     cube_start = env.object_positions()[0].copy()
     frames, step_seconds = [obs["image"]], []
@@ -99,7 +99,7 @@ def main() -> None:
     our_frames, our_step, our_physics, our_moved, round_trip = run_ours(args.steps)
     print(f"\n{'env':34s} {'step+frame ms':>14s} {'physics ms':>11s} {'frame ms':>9s} {'steps/s':>8s} {'cube moved m':>13s}")
     for name, step, physics, moved in (("stock robosuite (1 Hz OSC, 500x2ms)", stock_step, stock_physics, stock_moved),
-                                       ("vp2/RobosuitePush-v0", our_step, our_physics, our_moved)):
+                                       ("vp2/RobosuitePush-v1", our_step, our_physics, our_moved)):
         print(f"{name:34s} {step * 1e3:14.1f} {physics * 1e3:11.1f} {(step - physics) * 1e3:9.1f} {1 / step:8.1f} "
               f"{moved:13.3f}")
     print(f"speed-up: {stock_step / our_step:.1f}x   (target >= 10x);  get_state+set_state round trip: "

@@ -1,4 +1,6 @@
-"""How often each RoboDesk script solves its task within one 15-step episode, noise-free and perturbed.
+"""How often each RoboDesk script solves its task within one 15-step episode, noise-free and perturbed, and
+noise-free within a longer horizon (``--long-horizon``, default 40 steps: the slide's friction makes its script need
+~23 steps, longer than an episode).
 
 Seeds are drawn as ``data-gen tasks`` draws them (``instance_seed(suite seed, env id, index, attempt 0)``), each
 episode runs from ``reset(seed)`` as there, and success counts at any step. Perturbed rows add plain Gaussian action
@@ -22,14 +24,15 @@ from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 NOISE_STDS = (0.1, 0.2)
 
 
-def steps_to_success(env, policy, seed: int, index: int) -> int | None:
-    """The first step (1-based) at which the task is solved, or None if it never is within the episode (an
-    episode whose simulation went unstable counts as unsolved, as collection discards it)."""
+def steps_to_success(env, policy, seed: int, index: int, horizon: int = EPISODE_STEPS) -> int | None:
+    """The first step (1-based) at which the task is solved, or None if it never is within ``horizon`` steps (an
+    episode whose simulation went unstable counts as unsolved, as collection discards it). Steps the unwrapped env,
+    which has no 15-step truncation."""
     observation, _ = env.reset(seed=seed)
     policy.reset(env, np.random.default_rng(seed), index)
-    for step in range(1, EPISODE_STEPS + 1):
+    for step in range(1, horizon + 1):
         try:
-            observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
+            observation, *_ = env.unwrapped.step(np.asarray(policy.act(env, observation), dtype=np.float32))
         except SimulationUnstableError:
             return None
         if env.unwrapped.success():
@@ -41,6 +44,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=50, help="episodes per task and noise level")
     parser.add_argument("--suite-seed", type=int, default=0, help="suite seed the instance seeds derive from")
+    parser.add_argument("--long-horizon", type=int, default=40, help="steps for the noise-free long-horizon column")
     parser.add_argument("--task", action="append", choices=sorted(TASK_OF_ENV_ID.values()),
                         help="only these tasks (repeat); default all seven")
     args = parser.parse_args()
@@ -48,7 +52,8 @@ def main() -> None:
     env_of_task = {task: env_id for env_id, task in TASK_OF_ENV_ID.items()}
 
     header = (f"{'task':<26} {'success_pct':>11} {'mean_steps':>10} "
-              + " ".join(f"{f'std {std} pct':>12}" for std in NOISE_STDS) + f" {'s/episode':>9}")
+              + " ".join(f"{f'std {std} pct':>12}" for std in NOISE_STDS)
+              + f" {f'{args.long_horizon}-step pct':>13} {'s/episode':>9}")
     print(header)
     print("-" * len(header))
     for task in tasks:
@@ -62,11 +67,14 @@ def main() -> None:
         for std in NOISE_STDS:
             policy = Perturbed(RoboDeskScript(task), NoiseConfig(std=std, beta=0.0))
             perturbed.append([steps_to_success(env, policy, seed, i) for i, seed in enumerate(seeds)])
+        long = [steps_to_success(env, RoboDeskScript(task), seed, i, args.long_horizon) for i, seed in enumerate(seeds)]
         env.close()
         solved = [s for s in clean if s is not None]
         mean_steps = f"{np.mean(solved):.1f}" if solved else "-"
         rates = " ".join(f"{100.0 * np.mean([s is not None for s in run]):>12.0f}" for run in perturbed)
-        print(f"{task:<26} {100.0 * len(solved) / len(clean):>11.0f} {mean_steps:>10} {rates} {seconds:>9.2f}",
+        long_pct = 100.0 * np.mean([s is not None for s in long])
+        print(f"{task:<26} {100.0 * len(solved) / len(clean):>11.0f} {mean_steps:>10} {rates} {long_pct:>13.0f} "
+              f"{seconds:>9.2f}",
               flush=True)
 
 

@@ -31,7 +31,7 @@ CONTENT_FIELDS = ("envs", "policy", "mix", "episodes", "steps", "noise", "noise_
 class CollectConfig:
     """Collect scripted, perturbed or random trajectories in parallel into one robomimic-style HDF5 file."""
 
-    envs: tuple[str, ...] = field(default=("vp2/RobosuitePush-v0",), metadata={
+    envs: tuple[str, ...] = field(default=("vp2/RobosuitePush-v1",), metadata={
         "flag": "--env", "repeat": True, "help": "env id; repeat --env to alternate several envs episode by episode"})
     policy: str = field(default="scripted", metadata={"help": "scripted, random or biased"})
     mix: str = field(default="", metadata={

@@ -19,9 +19,9 @@ import numpy as np
 from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 
 TASK_SET_FORMAT = "adaworld-robot/task-set"
-TASK_SET_VERSION = 1
+TASK_SET_VERSION = 2  # 2: RobosuitePush-v1, the slide and upright-block scripts of session 2
 
-ROBOSUITE = ("vp2/RobosuitePush-v0",)
+ROBOSUITE = ("vp2/RobosuitePush-v1",)
 ROBODESK = tuple(f"vp2/RoboDesk-{name}-v0" for name in (
     "PushRed", "PushGreen", "PushBlue", "OpenSlide", "OpenDrawer", "UprightBlockOffTable", "FlatBlockOffTable"))
 METAWORLD = tuple(f"vp2/MetaWorld-{name}-v0" for name in (

@@ -1,4 +1,4 @@
-"""``vp2/RobosuitePush-v0``: push any of four textured objects to a goal arrangement (the benchmark's PushCenterMulti).
+"""``vp2/RobosuitePush-v1``: push any of four textured objects to a goal arrangement (the benchmark's PushCenterMulti).
 
 Dynamics, chosen for speed and documented here because they differ from the original's 1 Hz OSC loop:
 - physics timestep 5 ms (implicit-fast integrator) instead of 2 ms;
@@ -6,6 +6,8 @@ Dynamics, chosen for speed and documented here because they differ from the orig
   0.05 m × action[:3] from the hand's current position, linearly over the first 60 % of the action, and the hand
   settles during the rest, so each action displaces the gripper as the original's does;
 - the gripper is held closed (action[3] is accepted and ignored, as the benchmark's planner never moves it).
+
+v1 (from v0): a camera further back that keeps the arm in view, and a workspace ceiling 10 cm lower.
 """
 from __future__ import annotations
 
@@ -30,9 +32,10 @@ class RobosuitePushConfig:
     placement_x: tuple[float, float] = (-0.1, 0.3)  # object centres, relative to the table centre
     placement_y: tuple[float, float] = (-0.15, 0.15)
     placement_gap_m: float = 0.005
-    # Where the end-effector target may go: above the table top, inside the table's footprint.
+    # Where the end-effector target may go: above the table top, inside the table's footprint, and no higher than
+    # the camera sees the hand (v0 allowed TABLE_TOP_Z + 0.35, where the arm leaves the frame).
     workspace_low: tuple[float, float, float] = (-0.3, -0.35, TABLE_TOP_Z + 0.03)
-    workspace_high: tuple[float, float, float] = (0.4, 0.35, TABLE_TOP_Z + 0.35)
+    workspace_high: tuple[float, float, float] = (0.4, 0.35, TABLE_TOP_Z + 0.25)
     render: RenderConfig = field(default_factory=lambda: RenderConfig(camera=CAMERA_NAME, visible_geom_groups=(1,)))
 
 
@@ -113,7 +116,7 @@ class RobosuitePushEnv(VP2Env):
         return np.concatenate([get_physics_state(self.model, self.data), materials])
 
     def set_state(self, state: np.ndarray) -> None:
-        state = check_state_size(state, self._physics_size + len(PUSH_OBJECTS), "vp2/RobosuitePush-v0")
+        state = check_state_size(state, self._physics_size + len(PUSH_OBJECTS), "vp2/RobosuitePush-v1")
         self.model.geom_matid[self.scene.object_visual_geoms] = state[self._physics_size:].astype(np.int32)
         set_physics_state(self.model, self.data, state[:self._physics_size])
         self._frame = None
@@ -126,12 +129,12 @@ class RobosuitePushEnv(VP2Env):
 
     def score(self, goal_state: np.ndarray) -> float:
         """Max over the objects of the 3-D distance to the goal position, in metres."""
-        goal = check_state_size(goal_state, self._physics_size + len(PUSH_OBJECTS), "vp2/RobosuitePush-v0")
+        goal = check_state_size(goal_state, self._physics_size + len(PUSH_OBJECTS), "vp2/RobosuitePush-v1")
         return float(np.linalg.norm(self.object_positions() - self.object_positions(goal), axis=1).max())
 
     def success(self, goal_state: np.ndarray | None = None) -> bool:
         if goal_state is None:
-            raise ValueError("vp2/RobosuitePush-v0 success needs a goal_state: the task is to reach a goal arrangement")
+            raise ValueError("vp2/RobosuitePush-v1 success needs a goal_state: the task is to reach a goal arrangement")
         return self.score(goal_state) < SUCCESS_DISTANCE_M
 
     def close(self) -> None:

@@ -40,6 +40,7 @@ TEXTURES = (
 )
 ROBOT_INIT_QPOS = np.array([0.0, np.pi / 16.0, 0.0, -np.pi / 2.0 - np.pi / 3.0, 0.0, np.pi - 0.2, np.pi / 4])
 CAMERA_NAME = "vp2_front"
+CAMERA_XYAXES = "0 1 0 -0.469 0 0.883"  # looking along (-0.883, 0, -0.469): towards (0.02, 0, 0.88) from (1.0, 0, 1.4)
 
 
 @dataclass
@@ -97,9 +98,11 @@ def _add_scene_elements(xml: str) -> str:
                       specular="0.4", shininess="0.1")
     worldbody = root.find("worldbody")
     ET.SubElement(worldbody, "body", name="eef_target", mocap="true", pos="0 0 1")
-    # Front-top view of the table, centred on the placement area.
-    ET.SubElement(worldbody, "camera", name=CAMERA_NAME, mode="fixed", pos="0.6 0 1.3",
-                  xyaxes="0 1 0 -0.69 0 0.72", fovy="50")
+    # Front-top view of the table and the arm: from (1.0, 0, 1.4) towards (0.02, 0, 0.88), the hand stays in view
+    # over the whole workspace (v0's closer camera, 0.6 0 1.3, lost the hand above ~0.9 m, the reset pose included,
+    # and the oracle planner learned to hide the arm there to lower its pixel cost).
+    ET.SubElement(worldbody, "camera", name=CAMERA_NAME, mode="fixed", pos="1.0 0 1.4",
+                  xyaxes=CAMERA_XYAXES, fovy="45")
     equality = root.find("equality")
     if equality is None:
         equality = ET.SubElement(root, "equality")

@@ -15,7 +15,7 @@ from data_gen import dataset
 from data_gen.cli import main as data_gen_main
 from data_gen.inspection import summarize
 
-COLLECT = ["collect", "--env", "vp2/RobosuitePush-v0", "--policy", "scripted", "--steps", "20", "--noise", "0.05",
+COLLECT = ["collect", "--env", "vp2/RobosuitePush-v1", "--policy", "scripted", "--steps", "20", "--noise", "0.05",
            "--seed", "3", "--no-progress"]
 
 
@@ -49,7 +49,7 @@ def test_two_workers_write_a_complete_robomimic_style_file(two_worker_run):
         assert demo["states"].shape[0] == 21
         assert len(f["mask"]["train"]) + len(f["mask"]["valid"]) == 4
     summary = summarize(two_worker_run)
-    assert summary["episodes"] == 4 and summary["envs"] == {"vp2/RobosuitePush-v0": 4}
+    assert summary["episodes"] == 4 and summary["envs"] == {"vp2/RobosuitePush-v1": 4}
     assert summary["policies"] == {"scripted": 4} and summary["noise"] == 0.05 and summary["seed"] == 3
     assert "collect" in summary["command_line"]
     assert not os.path.exists(two_worker_run + ".parts")
@@ -86,7 +86,7 @@ def test_resume_after_a_kill_gives_the_uninterrupted_content(two_worker_run, tmp
 
 
 @pytest.mark.parametrize("arguments, message", [
-    (["--env", "vp2/Nope-v0"], "valid choices: vp2/RobosuitePush-v0"),
+    (["--env", "vp2/Nope-v0"], "valid choices: vp2/RobosuitePush-v1"),
     (["--policy", "magic"], "valid choices: scripted, random, biased"),
     (["--episodes", "0"], "episodes must be > 0"),
     (["--steps", "-1"], "steps must be > 0"),

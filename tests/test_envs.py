@@ -108,5 +108,5 @@ def test_bad_actions_are_refused_with_a_clear_error(env_id):
 
 
 def test_unknown_env_id_names_the_valid_ones():
-    with pytest.raises(ValueError, match="valid choices: vp2/RobosuitePush-v0"):
+    with pytest.raises(ValueError, match="valid choices: vp2/RobosuitePush-v1"):
         sim_envs.make("vp2/RobosuitePull-v0")

@@ -8,7 +8,7 @@ from sim_envs.robosuite_push import SUCCESS_DISTANCE_M
 
 @pytest.fixture(scope="module")
 def env():
-    env = sim_envs.make("vp2/RobosuitePush-v0")
+    env = sim_envs.make("vp2/RobosuitePush-v1")
     yield env.unwrapped
     env.close()
 

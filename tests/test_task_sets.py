@@ -18,8 +18,8 @@ def task_dir(tmp_path_factory):
 
 def test_the_same_command_gives_identical_instances(task_dir, tmp_path):
     assert data_gen_main([*TASKS, "--out", str(tmp_path)]) == 0
-    first = load_task_file(str(task_dir / "RobosuitePush-v0.hdf5"))
-    second = load_task_file(str(tmp_path / "RobosuitePush-v0.hdf5"))
+    first = load_task_file(str(task_dir / "RobosuitePush-v1.hdf5"))
+    second = load_task_file(str(tmp_path / "RobosuitePush-v1.hdf5"))
     assert len(first) == len(second) == 2
     for a, b in zip(first, second):
         assert a.seed == b.seed
@@ -31,8 +31,8 @@ def test_the_same_command_gives_identical_instances(task_dir, tmp_path):
 def test_goal_images_are_renders_of_the_goal_states_and_goals_differ_from_starts(task_dir):
     import sim_envs
 
-    env = sim_envs.make("vp2/RobosuitePush-v0")
-    for instance in load_task_file(str(task_dir / "RobosuitePush-v0.hdf5")):
+    env = sim_envs.make("vp2/RobosuitePush-v1")
+    for instance in load_task_file(str(task_dir / "RobosuitePush-v1.hdf5")):
         env.reset(seed=instance.seed)
         np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)
         assert not env.unwrapped.success(instance.goal_state)
@@ -48,7 +48,7 @@ def test_a_version_mismatch_is_refused_at_load_time(task_dir, tmp_path):
     for attribute, value, message in (("task_set_version", 0, "task-set version 0"),
                                       ("env_id", "vp2/RobosuitePush-v9", "no longer registered")):
         path = tmp_path / f"{attribute}.hdf5"
-        shutil.copy(task_dir / "RobosuitePush-v0.hdf5", path)
+        shutil.copy(task_dir / "RobosuitePush-v1.hdf5", path)
         with h5py.File(path, "r+") as f:
             f.attrs[attribute] = value
         with pytest.raises(TaskSetError, match=message):
@@ -64,7 +64,7 @@ def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path)
     import imageio.v2 as imageio
 
     out = tmp_path / "tasks.png"
-    assert data_gen_main(["preview", str(task_dir / "RobosuitePush-v0.hdf5"), "--out", str(out), "--scale", "1"]) == 0
+    assert data_gen_main(["preview", str(task_dir / "RobosuitePush-v1.hdf5"), "--out", str(out), "--scale", "1"]) == 0
     sheet = imageio.imread(out)
     assert sheet.shape[0] == 68 and sheet.shape[1] >= 2 * 64
 

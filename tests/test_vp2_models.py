@@ -8,11 +8,11 @@ from vp2_eval.models import SimulatorModel
 
 
 def test_the_oracle_predicts_what_the_env_does():
-    env = sim_envs.make("vp2/RobosuitePush-v0").unwrapped
+    env = sim_envs.make("vp2/RobosuitePush-v1").unwrapped
     env.reset(seed=3)
     state = env.get_state()
     actions = np.random.default_rng(0).uniform(-1, 1, size=(2, 4, 4))
-    model = SimulatorModel("vp2/RobosuitePush-v0", workers=1)
+    model = SimulatorModel("vp2/RobosuitePush-v1", workers=1)
     model.sync(state)
     predicted = model.predict(np.zeros((2, 2, 64, 64, 3)), actions)
     assert predicted.shape == (2, 4, 64, 64, 3) and predicted.dtype == np.float32

@@ -1,6 +1,8 @@
 """Planning costs on predicted frames (the planner maximises R = -cost)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
@@ -11,3 +13,28 @@ def pixel_sse(predicted: np.ndarray, goal: np.ndarray) -> np.ndarray:
         raise ValueError(f"goal image has shape {goal.shape}; predicted frames are {predicted.shape[2:]}")
     difference = predicted.astype(np.float32) - goal.astype(np.float32)[None, None]
     return np.einsum("bnhwc,bnhwc->b", difference, difference)
+
+
+@dataclass(frozen=True)
+class ClassifierCostConfig:
+    """The protocol's RoboDesk cost: R = -sse_weight · SSE + classifier_weight · Σ_t logit(frame_t)."""
+
+    sse_weight: float = 0.5
+    classifier_weight: float = 10.0
+
+
+class ClassifierCost:
+    """Pixel SSE to the goal plus a learned task-success classifier's logits over every predicted frame."""
+
+    def __init__(self, classifier, config: ClassifierCostConfig | None = None):
+        self.classifier, self.config = classifier, config or ClassifierCostConfig()
+
+    def __call__(self, predicted: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        import torch
+
+        b, n = predicted.shape[:2]
+        with torch.inference_mode():
+            frames = torch.as_tensor(np.asarray(predicted, np.float32).reshape(b * n, *predicted.shape[2:]))
+            logits = torch.cat([self.classifier(chunk) for chunk in frames.split(1024)]).reshape(b, n).sum(1).numpy()
+        c = self.config
+        return c.sse_weight * pixel_sse(predicted, goal) - c.classifier_weight * logits.astype(np.float64)

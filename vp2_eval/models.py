@@ -65,3 +65,52 @@ class SimulatorModel:
         if self._pool is not None:
             self._pool.terminate()
             self._pool = None
+
+
+class WorldModelPlanningModel:
+    """A trained world model driven by raw actions (an ``adapted_world_model`` checkpoint from adaworld_robot: the
+    AdaWorld variant or its action-agnostic twin): frame 0 is the current frame, frames 1.. its autoregressive
+    rollout over actions[:, 1:] from the context frames."""
+
+    def __init__(self, checkpoint: str, action_dim: int, threads: int | None = None, sampling_steps: int | None = None,
+                 seed: int = 0):
+        import torch
+
+        from adaworld_robot import loading
+
+        self.torch = torch
+        if threads:
+            torch.set_num_threads(threads)
+        self.network = loading.load(checkpoint, expect="adapted_world_model")
+        model_actions = self.network.adapter.config.action_dim
+        if model_actions != action_dim:
+            raise ValueError(f"checkpoint {checkpoint} was adapted to {model_actions}-D actions; this task's actions "
+                             f"are {action_dim}-D")
+        self.sampling_steps = sampling_steps
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        torch = self.torch
+        context = torch.as_tensor(np.asarray(context_frames, dtype=np.float32))
+        raw = torch.as_tensor(np.asarray(actions, dtype=np.float32))
+        with torch.inference_mode():
+            rolled = self.network.rollout(context, raw[:, 1:], self.sampling_steps, self.generator)
+        return np.concatenate([np.asarray(context_frames[:, -1:], np.float32), rolled.numpy()], axis=1)
+
+
+def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | None):
+    """``my_pkg.module:MyModel``: the class is called as MyModel(env_id=..., action_dim=..., checkpoint=...) and must
+    have ``predict(context_frames, actions) -> frames`` (see examples/)."""
+    import importlib
+
+    module_name, _, attribute = spec.partition(":")
+    if not module_name or not attribute:
+        raise ValueError(f"model {spec!r}: a user model is given as package.module:ClassName")
+    try:
+        factory = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f"model {spec!r}: cannot import it ({error})") from None
+    model = factory(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
+    if not callable(getattr(model, "predict", None)):
+        raise ValueError(f"model {spec!r}: the object has no predict(context_frames, actions) method")
+    return model

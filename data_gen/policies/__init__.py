@@ -20,7 +20,7 @@ def _robodesk_env_ids() -> tuple[str, ...]:
 
 
 def scripted_env_ids() -> tuple[str, ...]:
-    return ("vp2/RobosuitePush-v0", *_robodesk_env_ids(), *_metaworld_env_ids())
+    return ("vp2/RobosuitePush-v1", *_robodesk_env_ids(), *_metaworld_env_ids())
 
 
 def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
@@ -31,7 +31,7 @@ def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
         policy: Policy = UniformRandom()
     elif name == "biased":
         policy = BiasedRandom()
-    elif env_id == "vp2/RobosuitePush-v0":
+    elif env_id == "vp2/RobosuitePush-v1":
         from data_gen.policies.robosuite_pusher import RobosuitePusher
 
         policy = RobosuitePusher()

@@ -10,9 +10,10 @@ from reset to reset, and the tips touch things ~5 cm beyond the site. The grippe
 unless a waypoint opens it; the wrist stays still unless a waypoint turns the fingers across some axis.
 
 - push_{red,green,blue}: above the button, down through its top, then a gentle press held to the end.
-- open_slide: in front of the slide handle and to its left, into line with it, then along +x (the slide joint's
-  axis). Pushing the slide is slow (its joint has 5 N of friction loss; the hand moves ~0.036 m per step against
-  it instead of ~0.08), so the 0.35-0.55 m the slide must travel rarely fit in one episode.
+- open_slide: in front of the slide handle and to its left, into line with it (2 cm behind the bar's centre), then
+  along +x (the slide joint's axis). Pushing the slide is slow (its joint has 5 N of friction loss; the hand moves
+  ~0.036 m per step against it instead of ~0.08, as in the original RoboDesk), so the 0.35-0.55 m the slide must
+  travel rarely fit in one 15-step episode: the script needs ~23 steps.
 - open_drawer: fingers open across the handle's bar (wrist turned), down around it from above (it sits in front of
   the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot soon
   folds the elbow onto its joint limit, where the hand stalls or rides up off the bar: few episodes open it.
@@ -30,7 +31,7 @@ unless a waypoint opens it; the wrist stays still unless a waypoint turns the fi
   fingertips and ~1 cm below them). Otherwise it is grasped from above (fingers opening along x, tips 5 cm below
   its top, the descent ending early where the palm meets the top), carried high along +x, which keeps the hand over
   the flat block, and let go beyond the edge; the grip often slips and the block topples, mostly far enough along to
-  fall off. Together ~72 % of noise-free episodes (the grasp alone fails where the arm stretches to a far block).
+  fall off. Together ~75 % of noise-free episodes (the grasp alone fails where the arm stretches to a far block).
 """
 from __future__ import annotations
 
@@ -83,6 +84,11 @@ class RoboDeskScriptConfig:
     slide_start_tolerance_m: float = 0.05
     slide_line_tolerance_m: float = 0.02
     slide_height_m: float = 0.0  # above the handle site (the handle bar spans ±8 cm)
+    # the push line lies this far behind the bar's centre (towards the slide's panel): the hand drifts in y under
+    # the push, and on the bar's front it slides off in front (30/40 noise-free seeds solved in 40 steps at 0, 40/40
+    # from 0.015 to 0.03); behind the centre it stays on the bar or slips into the gap, where the upper strut
+    # catches the hand
+    slide_line_behind_m: float = 0.02
     slide_contact_x_m: float = 0.03  # fingertip centre to the handle's centre while pushing
     slide_open_qpos: float = 0.6  # push until the slide joint would be here (success needs > 0.55)
     # open_drawer: grasp the handle's bar from above, fingers open across it, then pull
@@ -110,7 +116,9 @@ class RoboDeskScriptConfig:
     upright_grasp_depth_m: float = 0.05  # fingertips below the block's top while grasping
     upright_grasp_approach_m: float = 0.06  # above the grasp point before descending
     upright_grasp_tolerance_m: float = 0.03  # loose: the palm may meet the block's top before the tips get there
-    upright_carry_lift_m: float = 0.03  # the carry aims this far above the grasp
+    # the carry aims this far above the grasp: lifting the block clear of the desk's friction keeps the grip (noise-free,
+    # 80 seeds: 52 solved at 0.03, 60 at 0.08, 57 at 0.1)
+    upright_carry_lift_m: float = 0.08
     upright_drop_beyond_edge_m: float = 0.06  # fingertips beyond the desk's +x edge where the gripper opens
 
 class RoboDeskScript(Policy):
@@ -218,7 +226,7 @@ def _plan_push_button(color: str):
 
 
 def _plan_open_slide(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
-    handle = _site_position(desk, "slide_handle")
+    handle = _site_position(desk, "slide_handle") + [0.0, cfg.slide_line_behind_m, 0.0]
     behind = handle + [-cfg.slide_start_x_m, 0.0, cfg.slide_height_m]  # in line with the handle, on its -x side
     travel = cfg.slide_open_qpos - _joint_qpos(desk, "slide_joint")  # slide_joint moves along +x
     # Reach the line from in front (lower y), clear of the handle, then push along it.

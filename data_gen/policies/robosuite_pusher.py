@@ -1,4 +1,4 @@
-"""The benchmark's scripted pusher for vp2/RobosuitePush-v0 (the VP² protocol's "Training data" section).
+"""The benchmark's scripted pusher for vp2/RobosuitePush-v1 (the VP² protocol's "Training data" section).
 
 The target object cycles through the four with the episode index; the push direction is drawn uniformly on the half
 circle facing away from the robot; the first 9 steps bring the gripper 0.22 m behind the object (gain 5), then it

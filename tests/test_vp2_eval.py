@@ -1,0 +1,179 @@
+"""vp2-eval: the runner's records and resume, the tables' arithmetic and refusals, the plug-ins and bad input."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
+from vp2_eval.runner import RunConfig, run
+from vp2_eval.tables import TableConfig, build_table, write_table
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PUSH_RED = "vp2/RoboDesk-PushRed-v0"
+
+
+def record(model, task, instance, seed, success, version=2):
+    return {"protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance, "seed": seed,
+            "success": success, "final_score": 0.0, "best_score": 0.0, "model": model, "checkpoint_hash": "",
+            "config_hash": "h", "task_set_version": version, "package_version": "0"}
+
+
+def write_jsonl(path, records):
+    with open(path, "w") as f:
+        f.write("".join(json.dumps(r) + "\n" for r in records))
+    return str(path)
+
+
+def test_table_means_standard_errors_and_normalization_match_hand_computed_values(tmp_path):
+    a, b = "vp2/A-v0", "vp2/B-v0"
+    # model: task A seed 1: 1/2, seed 2: 2/2 -> 75 ± 25; task B: 0/2, 1/2 -> 25 ± 25
+    model = [record("m", a, 0, 1, True), record("m", a, 1, 1, False), record("m", a, 0, 2, True),
+             record("m", a, 1, 2, True), record("m", b, 0, 1, False), record("m", b, 1, 1, False),
+             record("m", b, 0, 2, True), record("m", b, 1, 2, False)]
+    # oracle: A 100 %, B 50 %
+    oracle = [record("simulator", t, i, s, t == a or i == 0) for t in (a, b) for i in (0, 1) for s in (1, 2)]
+    table = build_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", model),),
+                                    normalize_by=write_jsonl(tmp_path / "oracle.jsonl", oracle)))
+    tasks = table["models"]["m"]["tasks"]
+    assert tasks[a]["success_pct"] == pytest.approx(75.0) and tasks[a]["stderr_pct"] == pytest.approx(25.0)
+    assert tasks[b]["success_pct"] == pytest.approx(25.0) and tasks[b]["stderr_pct"] == pytest.approx(25.0)
+    # normalized: mean(75 / 100, 25 / 50) = 0.625
+    assert table["models"]["m"]["normalized_aggregate"] == pytest.approx(62.5)
+    text, paths = write_table(TableConfig(results=(str(tmp_path / "m.jsonl"),),
+                                          normalize_by=str(tmp_path / "oracle.jsonl"), out=str(tmp_path / "t")))
+    assert "75.00 ± 25.00" in text and "62.50" in text
+    assert sorted(os.path.basename(p) for p in paths) == ["eval_info.json", "success.png", "table.csv", "table.md"]
+    assert json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["m"]["normalized_aggregate"] == 62.5
+
+
+def test_table_refuses_to_normalize_across_instances_or_task_set_versions(tmp_path):
+    model = write_jsonl(tmp_path / "m.jsonl", [record("m", "vp2/A-v0", 0, 1, True), record("m", "vp2/A-v0", 1, 1, True)])
+    other_instances = write_jsonl(tmp_path / "o.jsonl", [record("simulator", "vp2/A-v0", 0, 1, True),
+                                                         record("simulator", "vp2/A-v0", 2, 1, True)])
+    with pytest.raises(ResultsError, match=r"different instances \(only in m: \[1\]; only in the oracle: \[2\]\)"):
+        build_table(TableConfig(results=(model,), normalize_by=other_instances))
+    other_version = write_jsonl(tmp_path / "v.jsonl", [record("simulator", "vp2/A-v0", i, 1, True, version=1)
+                                                       for i in (0, 1)])
+    with pytest.raises(ResultsError, match="task-set version 2, the oracle's 1"):
+        build_table(TableConfig(results=(model,), normalize_by=other_version))
+
+
+def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp_path):
+    old = dict(record("m", "vp2/A-v0", 0, 1, True), protocol_version=PROTOCOL_VERSION + 1)
+    with pytest.raises(ResultsError, match="protocol version"):
+        read_records(write_jsonl(tmp_path / "old.jsonl", [old]))
+    with pytest.raises(ResultsError, match="line 1 is not a vp2-eval episode record"):
+        read_records(write_jsonl(tmp_path / "foreign.jsonl", [{"hello": 1}]))
+
+
+def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
+    path = write_jsonl(tmp_path / "r.jsonl", [record("m", "vp2/A-v0", 0, 1, True)])
+    with open(path, "a") as f:
+        f.write('{"protocol_version": 1, "task": "vp2/A')
+    assert len(read_records(path)) == 1
+    assert open(path).read().endswith("}\n")
+
+
+def _run_random(out, **overrides):
+    config = RunConfig(model="random", suite=(PUSH_RED,), first_instances=2, seeds=(1, 2), out=str(out),
+                       progress=False, **overrides)
+    return run(config)
+
+
+def test_random_runs_record_every_episode_deterministically_and_resume_skips_finished_ones(tmp_path):
+    written = _run_random(tmp_path / "a.jsonl")
+    assert [(r["task"], r["instance"], r["seed"]) for r in written] == [
+        (PUSH_RED, 0, 1), (PUSH_RED, 0, 2), (PUSH_RED, 1, 1), (PUSH_RED, 1, 2)]
+    assert _run_random(tmp_path / "a.jsonl") == []  # finished: nothing more to do
+    lines = open(tmp_path / "a.jsonl").read().splitlines()
+    with open(tmp_path / "b.jsonl", "w") as f:  # a run killed during its last episode
+        f.write("\n".join(lines[:3]) + "\n")
+    again = _run_random(tmp_path / "b.jsonl")
+    assert len(again) == 1 and again[0]["final_score"] == written[3]["final_score"]
+    assert len(read_records(str(tmp_path / "b.jsonl"))) == 4
+
+
+def test_a_resumed_run_refuses_records_of_another_configuration(tmp_path):
+    out = tmp_path / "r.jsonl"
+    run(RunConfig(model="simulator", suite=(PUSH_RED,), first_instances=1, seeds=(1,), samples=2, workers=1,
+                  cost="pixel_sse", out=str(out), progress=False))
+    with pytest.raises(ResultsError, match="another configuration"):
+        run(RunConfig(model="simulator", suite=(PUSH_RED,), first_instances=1, seeds=(1, 2), samples=3, workers=1,
+                      cost="pixel_sse", out=str(out), progress=False))
+
+
+def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothing(tmp_path):
+    out = tmp_path / "killed.jsonl"
+    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",
+               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "2", "--seeds", "1", "2",
+               "--no-progress", "--out", str(out)]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and (not out.exists() or not out.read_text().count("\n")):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = len(read_records(str(out)))
+    assert 1 <= finished < 4
+    subprocess.run(command, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    resumed = read_records(str(out))
+    reference = tmp_path / "reference.jsonl"
+    subprocess.run([*command[:-1], str(reference)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+    key = lambda r: (r["instance"], r["seed"])  # noqa: E731
+    assert sorted(map(key, resumed)) == sorted(map(key, read_records(str(reference))))
+    by_key = {key(r): r for r in read_records(str(reference))}
+    for r in resumed:
+        assert r["best_score"] == by_key[key(r)]["best_score"] and r["success"] == by_key[key(r)]["success"]
+
+
+def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(os.path.join(ROOT, "examples"))
+    written = run(RunConfig(model="copy_last_frame:CopyLastFrame", suite=(PUSH_RED,), first_instances=1, seeds=(1,),
+                            samples=4, cost="pixel_sse", out=str(tmp_path / "r.jsonl"), progress=False,
+                            gif=str(tmp_path / "gifs")))
+    assert written[0]["model"] == "copy_last_frame:CopyLastFrame" and written[0]["planning_call_seconds"] > 0
+    assert os.listdir(tmp_path / "gifs") == ["RoboDesk-PushRed-v0_i000_s1.gif"]
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"suite": ("vp2/NoSuchTask-v0",)}, "unknown suite or task 'vp2/NoSuchTask-v0'; valid suites: vp2, vp2-full"),
+    ({"model": "oracle"}, "unknown model 'oracle'; valid choices: simulator, random"),
+    ({"model": "no_such_module:Model"}, "cannot import it"),
+    ({"model": "adaworld"}, "needs --checkpoint"),
+    ({"planner": "lbfgs"}, "unknown planner 'lbfgs'; valid choices: mppi, cem"),
+    ({"instances": (99,)}, r"instances \[99\] do not exist"),
+])
+def test_bad_input_is_one_clear_error(tmp_path, overrides, message):
+    config = dict(model="random", suite=(PUSH_RED,), seeds=(1,), out=str(tmp_path / "r.jsonl"), progress=False,
+                  cost="pixel_sse")
+    with pytest.raises(ValueError, match=message):
+        run(RunConfig(**{**config, **overrides}))
+
+
+def test_a_checkpoint_for_another_action_space_is_refused(tmp_path):
+    from adaworld_robot import checkpoints
+    from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
+    from adaworld_robot.world_model import WorldModel, WorldModelConfig
+    from dataclasses import asdict
+
+    model_config = WorldModelConfig(dim=32, blocks=1, heads=2, memory=2)
+    network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=4)))
+    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(4))}
+    checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
+    with pytest.raises(ValueError, match="adapted to 4-D actions; this task's actions are 5-D"):
+        run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "run"), suite=(PUSH_RED,), seeds=(1,),
+                      out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
+
+
+def test_cli_errors_are_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "vp2_eval", "table", str(tmp_path / "missing.jsonl")], cwd=ROOT,
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [f"vp2-eval: error: results file '{tmp_path / 'missing.jsonl'}' "
+                                                  "does not exist"]

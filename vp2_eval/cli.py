@@ -1,0 +1,52 @@
+"""``vp2-eval``: plan with a model on the benchmark's task instances, and print success tables from the results."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import sim_envs  # noqa: F401  (GL backend before mujoco)
+from sim_envs.cli import add_config_arguments, config_from_arguments
+
+from data_gen.task_sets import TaskSetError
+from vp2_eval.results import ResultsError
+from vp2_eval.suites import DEFAULT_TASKS_DIR
+from vp2_eval.runner import RunConfig, run
+from vp2_eval.tables import TableConfig, write_table
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="vp2-eval", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    add_config_arguments(commands.add_parser("run", help="plan in every episode of a suite, append results",
+                                             description=RunConfig.__doc__), RunConfig)
+    add_config_arguments(commands.add_parser("table", help="success tables from results files",
+                                             description=TableConfig.__doc__), TableConfig, positional=("results",))
+    from vp2_eval.classifier import TrainClassifierConfig
+
+    add_config_arguments(commands.add_parser("train-classifier", help="train a RoboDesk task's success classifier",
+                                             description=TrainClassifierConfig.__doc__), TrainClassifierConfig)
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            config = config_from_arguments(RunConfig, args)
+            written = run(config)
+            print(f"{len(written)} episodes appended to {config.out}")
+        elif args.command == "table":
+            text, paths = write_table(config_from_arguments(TableConfig, args))
+            print(text)
+            print("wrote " + ", ".join(paths))
+        elif args.command == "train-classifier":
+            from vp2_eval.classifier import train_classifier
+
+            report = train_classifier(config_from_arguments(TrainClassifierConfig, args), DEFAULT_TASKS_DIR)
+            held_out = report["held_out"]
+            print(f"{report['task']}: held-out accuracy {100 * held_out['accuracy']:.1f} % (balanced "
+                  f"{100 * held_out['balanced_accuracy']:.1f} %, {held_out['solved_frames']} of {held_out['frames']} "
+                  f"frames solved); wrote {report['path']}")
+    except KeyboardInterrupt:
+        print("\nvp2-eval: interrupted; finished episodes are kept, rerun the same command to go on", file=sys.stderr)
+        return 130
+    except (ValueError, ResultsError, TaskSetError) as error:
+        print(f"vp2-eval: error: {error}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,85 @@
+"""One evaluation episode as the VP² protocol runs it: restore the instance, one zero action (the original's reset
+takes it), then 15 agent steps, the first of them zeros and the other 14 each the first action of a fresh MPPI plan
+over the last two frames; success if the task is solved at any of the 16 recorded states, judged from simulator state.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from data_gen.task_sets import TaskInstance
+
+EPISODE_STEPS = 15  # agent steps; the first is a zero action
+CONTEXT_FRAMES = 2
+
+
+@dataclass
+class EpisodeResult:
+    success: bool
+    final_score: float
+    best_score: float
+    planning_seconds: list[float] = field(default_factory=list)  # per planning call
+    model_seconds: float = 0.0  # inside model.predict, summed over the episode
+    executed: list[np.ndarray] = field(default_factory=list)  # the 16 recorded frames, uint8
+    predicted: list[np.ndarray] = field(default_factory=list)  # per plan: the best sequence's predicted frames
+
+
+class TimedModel:
+    """Counts the seconds a model spends in ``predict`` (planning time minus this is the planner's own)."""
+
+    def __init__(self, model):
+        self.model, self.seconds = model, 0.0
+
+    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        start = time.perf_counter()
+        frames = self.model.predict(context_frames, actions)
+        self.seconds += time.perf_counter() - start
+        return frames
+
+
+# (context (T, 64, 64, 3) in [0, 1], previous plan or None, last action) -> (plan (H, A), info with best_prediction)
+Planner = Callable[[np.ndarray, np.ndarray | None, np.ndarray], tuple[np.ndarray, dict]]
+
+
+def judge(env, instance: TaskInstance) -> tuple[bool, float]:
+    """Success and score from simulator state: against the goal state where the task is a goal arrangement
+    (robosuite push), the task's own condition otherwise."""
+    goal = instance.goal_state if env.goal_conditioned else None
+    return bool(env.success(goal)), float(env.score(goal))
+
+
+def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.random.Generator,
+                sync: Callable[[np.ndarray], None] | None = None) -> EpisodeResult:
+    """``env`` is the unwrapped env of the instance's task. ``plan`` None acts uniformly at random (the floor).
+    ``sync`` receives the simulator state before each plan (the oracle plays its samples from it)."""
+    env.reset(seed=instance.seed)
+    env.set_state(instance.initial_state)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    frames = [env.step(zero)[0]["image"]]  # the reset's zero action: the first recorded state
+    success, score = judge(env, instance)
+    best = score
+    result = EpisodeResult(success, score, best)
+    previous_plan, action = None, zero.astype(np.float64)
+    for step in range(EPISODE_STEPS):
+        if step > 0:
+            if plan is None:
+                action = rng.uniform(-1.0, 1.0, size=zero.shape)
+            else:
+                if sync is not None:
+                    sync(env.get_state())
+                context = np.stack(frames[-CONTEXT_FRAMES:]).astype(np.float32) / 255.0
+                start = time.perf_counter()
+                previous_plan, info = plan(context, previous_plan, action)
+                result.planning_seconds.append(time.perf_counter() - start)
+                action = previous_plan[0]
+                if info.get("best_prediction") is not None:
+                    result.predicted.append(np.asarray(info["best_prediction"]))
+        frames.append(env.step(np.asarray(action, np.float32))[0]["image"])
+        solved, score = judge(env, instance)
+        result.success |= solved
+        best = min(best, score)
+    result.final_score, result.best_score, result.executed = score, best, frames
+    return result

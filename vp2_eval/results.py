@@ -1,0 +1,74 @@
+"""Results files: one JSON line per finished episode, appended and flushed as each ends, so a killed run loses at most
+the episode in flight and a table can be rebuilt from the files alone.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+
+PROTOCOL_VERSION = 1  # bump when the episode, the success judgement or the record's meaning changes
+RECORD_KEYS = ("protocol_version", "task", "instance", "seed", "success", "final_score", "best_score", "model",
+               "checkpoint_hash", "config_hash", "task_set_version", "package_version")
+
+
+class ResultsError(ValueError):
+    pass
+
+
+def stable_hash(value) -> str:
+    """Short hash of any JSON-serialisable value, independent of key order."""
+    return hashlib.sha256(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def file_hash(path: str) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+def read_records(path: str) -> list[dict]:
+    """Every complete record of a results file. A last line cut short by a kill is dropped (and truncated away, so
+    the next append starts on a clean line); anything else unreadable is an error naming the line."""
+    if not os.path.exists(path):
+        return []
+    with open(path, "rb") as f:
+        data = f.read()
+    lines = data.split(b"\n")
+    records, good_bytes = [], 0
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            good_bytes += len(line) + 1
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines):  # the unterminated last line of an interrupted append
+                with open(path, "r+b") as f:
+                    f.truncate(good_bytes)
+                break
+            raise ResultsError(f"{path}: line {number} is not a JSON record") from None
+        missing = [key for key in RECORD_KEYS if key not in record]
+        if missing:
+            raise ResultsError(f"{path}: line {number} is not a vp2-eval episode record (missing {', '.join(missing)})")
+        if record["protocol_version"] != PROTOCOL_VERSION:
+            raise ResultsError(f"{path}: line {number} is from protocol version {record['protocol_version']}; this "
+                               f"package runs version {PROTOCOL_VERSION}")
+        records.append(record)
+        good_bytes += len(line) + 1
+    return records
+
+
+def append_record(path: str, record: dict) -> None:
+    """One line, flushed and fsynced: a kill leaves either the whole line or an unterminated fragment."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "a") as f:
+        f.write(json.dumps(record, sort_keys=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def episode_key(record: dict) -> tuple[str, int, int]:
+    return record["task"], int(record["instance"]), int(record["seed"])

@@ -1,0 +1,256 @@
+"""``vp2-eval run``: plan with a model in every episode of a suite, judge success from simulator state, and append one
+JSON line per finished episode; the same command after a kill skips what is done and loses nothing.
+"""
+from __future__ import annotations
+
+import os
+import time
+import zlib
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, episode_key, file_hash, read_records,
+                              stable_hash)
+from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
+
+BUILTIN_MODELS = ("simulator", "random", "adaworld", "action-agnostic")
+LEARNED_MODELS = ("adaworld", "action-agnostic")
+PLANNERS = ("mppi", "cem")
+COSTS = ("protocol", "pixel_sse")
+# A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
+CHECKPOINT_FAMILIES = {"Robosuite": "robosuite_push", "RoboDesk": "robodesk", "MetaWorld": "metaworld"}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Plan with a model on the benchmark's fixed task instances and append one JSON line per episode."""
+
+    model: str = field(default="simulator", metadata={"help": f"{', '.join(BUILTIN_MODELS)}, or package.module:Class"})
+    checkpoint: str = field(default="", metadata={
+        "help": "adapted world-model checkpoint, or a folder of them per action space "
+                f"({', '.join(CHECKPOINT_FAMILIES.values())}); for adaworld, action-agnostic and user models"})
+    suite: tuple[str, ...] = field(default=("vp2",), metadata={
+        "help": f"suites ({', '.join(SUITES)}) and/or task ids to run"})
+    instances: tuple[int, ...] = field(default=(), metadata={"help": "instance indices to run (default: all)"})
+    first_instances: int = field(default=0, metadata={"help": "run only the first N instances of each task (0: all)"})
+    seeds: tuple[int, ...] = field(default=(1, 2, 3, 4), metadata={"help": "planner seeds, one episode each"})
+    planner: str = field(default="mppi", metadata={"help": f"{', '.join(PLANNERS)}"})
+    samples: int = field(default=0, metadata={"help": "action sequences per plan (0: the protocol's 200, or 800 "
+                                                     "for open_slide and open_drawer)"})
+    cost: str = field(default="protocol", metadata={
+        "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
+    workers: int = field(default=2, metadata={"help": "simulator worker processes (oracle) or torch threads"})
+    sampling_steps: int = field(default=0, metadata={"help": "world-model denoising steps (0: the checkpoint's)"})
+    tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
+    out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
+    gif: str = field(default="", metadata={"help": "folder for a GIF per episode: executed | predicted | goal"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+
+def checkpoint_for(config: RunConfig, task: str) -> str:
+    if not config.checkpoint:
+        raise ValueError(f"model {config.model!r} needs --checkpoint (an adapted world-model checkpoint)")
+    from adaworld_robot import checkpoints
+
+    if not os.path.exists(config.checkpoint):
+        raise ValueError(f"checkpoint {config.checkpoint!r} does not exist")
+    if checkpoints.latest(config.checkpoint) or os.path.exists(os.path.join(config.checkpoint, checkpoints.CONFIG)):
+        return config.checkpoint
+    family = next(name for key, name in CHECKPOINT_FAMILIES.items() if key in task)
+    path = os.path.join(config.checkpoint, family)
+    if not os.path.exists(path):
+        raise ValueError(f"checkpoint folder {config.checkpoint!r} has no {family}/ for {task}")
+    return path
+
+
+def checkpoint_hash(path: str) -> str:
+    from adaworld_robot import checkpoints
+
+    resolved = path if os.path.exists(os.path.join(path, checkpoints.CONFIG)) else checkpoints.latest(path)
+    return file_hash(os.path.join(resolved, checkpoints.EMA))
+
+
+def validate(config: RunConfig) -> list[str]:
+    if config.model not in BUILTIN_MODELS and ":" not in config.model:
+        raise ValueError(f"unknown model {config.model!r}; valid choices: {', '.join(BUILTIN_MODELS)}, "
+                         "or package.module:Class")
+    if config.planner not in PLANNERS:
+        raise ValueError(f"unknown planner {config.planner!r}; valid choices: {', '.join(PLANNERS)}")
+    if config.cost not in COSTS:
+        raise ValueError(f"unknown cost {config.cost!r}; valid choices: {', '.join(COSTS)}")
+    if not config.seeds:
+        raise ValueError("seeds: give at least one seed")
+    for name in ("samples", "workers", "first_instances", "sampling_steps"):
+        if getattr(config, name) < 0:
+            raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
+    return resolve_tasks(config.suite)
+
+
+class TaskModel:
+    """The model, planner and cost of one task, and the hash of everything that shapes its episodes."""
+
+    def __init__(self, config: RunConfig, task: str, action_dim: int):
+        from vp2_eval.costs import pixel_sse
+        from vp2_eval.planners import CEMConfig
+
+        self.config, self.task, self.sync = config, task, None
+        self.checkpoint_hash = ""
+        mppi = protocol_mppi(task, action_dim)
+        if config.samples:
+            mppi = replace(mppi, samples=config.samples)
+        self.planner_config = mppi if config.planner == "mppi" else CEMConfig(
+            samples=mppi.samples, initial_std=mppi.noise_std)
+        self.cost, self.cost_name = pixel_sse, "pixel_sse"
+        if config.cost == "protocol" and "RoboDesk" in task and config.model != "random":
+            from vp2_eval.classifier import classifier_path, load_classifier
+            from vp2_eval.costs import ClassifierCost
+
+            self.cost = ClassifierCost(load_classifier(config.tasks_dir, task))
+            self.cost_name = f"pixel_sse+classifier:{file_hash(classifier_path(config.tasks_dir, task))}"
+        self.model = None
+        if config.model == "simulator":
+            from vp2_eval.models import SimulatorModel
+
+            self.model = SimulatorModel(task, workers=max(1, config.workers))
+            self.sync = self.model.sync
+        elif config.model in LEARNED_MODELS:
+            from vp2_eval.models import WorldModelPlanningModel
+
+            path = checkpoint_for(config, task)
+            self.checkpoint_hash = checkpoint_hash(path)
+            self.model = WorldModelPlanningModel(path, action_dim, threads=config.workers or None,
+                                                 sampling_steps=config.sampling_steps or None)
+        elif config.model != "random":
+            from vp2_eval.models import load_user_model
+
+            path = checkpoint_for(config, task) if config.checkpoint else None
+            self.checkpoint_hash = checkpoint_hash(path) if path and os.path.isdir(path) else ""
+            self.model = load_user_model(config.model, task, action_dim, path)
+        planner = None if self.model is None else config.planner
+        self.config_hash = stable_hash({
+            "protocol_version": PROTOCOL_VERSION, "model": config.model, "checkpoint": self.checkpoint_hash,
+            "planner": planner, "planner_config": asdict(self.planner_config) if planner else None,
+            "cost": self.cost_name, "sampling_steps": config.sampling_steps})
+
+    def planner(self, goal_image: np.ndarray, rng: np.random.Generator):
+        if self.model is None:
+            return None
+        from vp2_eval.episode import TimedModel
+        from vp2_eval.planners import cem_plan, mppi_plan
+
+        self.timed = TimedModel(self.model)
+        goal = goal_image.astype(np.float32) / 255.0
+        optimise = mppi_plan if self.config.planner == "mppi" else cem_plan
+
+        def plan(context, previous, past_action):
+            return optimise(self.timed, context, goal, self.cost, self.planner_config, rng, previous, past_action)
+        return plan
+
+    def close(self) -> None:
+        if hasattr(self.model, "close"):
+            self.model.close()
+
+
+def episode_rng(task: str, instance: int, seed: int) -> np.random.Generator:
+    return np.random.default_rng([seed, zlib.crc32(task.encode()), instance])
+
+
+def write_episode_gif(path: str, result, goal_image: np.ndarray) -> None:
+    """Per step: the executed frame, the frame the chosen plan predicted for it, and the goal."""
+    import imageio.v2 as imageio
+
+    from sim_envs.cli import write_atomically
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    blank = np.zeros_like(goal_image)
+    rows = []
+    for step, frame in enumerate(result.executed):
+        plan = step - 2  # plans start at the second agent step (after the reset's and the first zero action)
+        predicted = result.predicted[plan][1] if 0 <= plan < len(result.predicted) else None
+        predicted = blank if predicted is None else (np.clip(predicted, 0, 1) * 255).round().astype(np.uint8)
+        rows.append(np.concatenate([frame, predicted, goal_image], axis=1))
+    write_atomically(path, lambda tmp: imageio.mimsave(tmp, [np.kron(r, np.ones((2, 2, 1), np.uint8)) for r in rows],
+                                                      format="GIF", duration=0.4, loop=0))
+
+
+def run(config: RunConfig) -> list[dict]:
+    """Every missing episode of the run; returns the records written now."""
+    from importlib.metadata import version
+
+    from tqdm import tqdm
+
+    import sim_envs
+    from data_gen.task_sets import TASK_SET_VERSION, load_task_file
+    from vp2_eval.episode import run_episode
+
+    tasks = validate(config)
+    existing = read_records(config.out)
+    done = {episode_key(r): r for r in existing}
+    plan_of_task = {}
+    for task in tasks:
+        instances = load_task_file(task_file(task, config.tasks_dir))
+        if config.instances:
+            unknown = [i for i in config.instances if not 0 <= i < len(instances)]
+            if unknown:
+                raise ValueError(f"instances {unknown} do not exist for {task} (it has {len(instances)})")
+            chosen = [instances[i] for i in config.instances]
+        else:
+            chosen = instances[:config.first_instances or None]
+        plan_of_task[task] = chosen
+    todo = [(task, instance, seed) for task in tasks for instance in plan_of_task[task] for seed in config.seeds
+            if (task, instance.index, seed) not in done]
+    total = sum(len(plan_of_task[t]) for t in tasks) * len(config.seeds)
+    written: list[dict] = []
+    successes = [bool(r["success"]) for r in existing if r["task"] in tasks]
+    bar = tqdm(total=total, initial=total - len(todo), desc=f"vp2-eval {config.model}", unit="episode",
+               disable=not config.progress, mininterval=1.0)
+    package = version("adaworld-robot")
+    current_task, task_model, env = None, None, None
+    try:
+        for task, instance, seed in todo:
+            if task != current_task:
+                if task_model is not None:
+                    task_model.close()
+                    env.close()
+                env = sim_envs.make(task).unwrapped
+                task_model = TaskModel(config, task, env.action_space.shape[0])
+                for record in existing:
+                    if record["task"] == task and record["config_hash"] != task_model.config_hash:
+                        raise ResultsError(
+                            f"{config.out}: {task} instance {record['instance']} seed {record['seed']} was run with "
+                            f"another configuration (config hash {record['config_hash']}, this run "
+                            f"{task_model.config_hash}); use another --out")
+                current_task = task
+            rng = episode_rng(task, instance.index, seed)
+            start = time.perf_counter()
+            result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync)
+            seconds = time.perf_counter() - start
+            record = {
+                "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
+                "success": bool(result.success), "final_score": result.final_score, "best_score": result.best_score,
+                "episode_seconds": round(seconds, 3),
+                "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
+                "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
+                if result.planning_seconds else 0.0,
+                "model_seconds": round(task_model.timed.seconds, 3) if task_model.model is not None else 0.0,
+                "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
+                "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
+                "samples": task_model.planner_config.samples if task_model.model else 0,
+                "cost": task_model.cost_name if task_model.model else "none",
+                "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed, "package_version": package,
+            }
+            append_record(config.out, record)
+            written.append(record)
+            if config.gif:
+                name = f"{task.split('/')[-1]}_i{instance.index:03d}_s{seed}.gif"
+                write_episode_gif(os.path.join(config.gif, name), result, instance.goal_image)
+            successes.append(record["success"])
+            bar.set_postfix(success_pct=f"{100.0 * np.mean(successes):.1f}")
+            bar.update(1)
+    finally:
+        bar.close()
+        if task_model is not None:
+            task_model.close()
+            env.close()
+    return written

@@ -1,0 +1,198 @@
+"""``vp2-eval table``: success tables derived from results files alone, normalized by the simulator oracle.
+
+Per model and task: success % over the episodes of each seed, then the mean ± standard error over seeds (the
+protocol runs 4 seeds per instance). The normalized aggregate is each task's success divided by the oracle's on the
+same task, averaged over tasks, ×100 (the aggregate the AdaWorld paper reports; its tasks' plain mean differs).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vp2_eval.results import ResultsError, read_records
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """Print success tables (per model and task, ± standard error over seeds) and the oracle-normalized aggregate."""
+
+    results: tuple[str, ...] = field(default=(), metadata={"help": "results files (JSON lines) of vp2-eval run"})
+    normalize_by: str = field(default="", metadata={"help": "the simulator oracle's results file"})
+    out: str = field(default="", metadata={"help": "folder for table.md, table.csv, eval_info.json and "
+                                                   "success.png (default: beside the first results file)"})
+
+
+@dataclass
+class TaskStats:
+    success_pct: float
+    stderr_pct: float
+    episodes: int
+    seeds: int
+    instances: tuple[int, ...]
+    task_set_version: int
+
+
+def short_task(task: str) -> str:
+    return task.removeprefix("vp2/").rsplit("-v", 1)[0]
+
+
+def task_stats(records: list[dict]) -> dict[str, TaskStats]:
+    by_task: dict[str, list[dict]] = defaultdict(list)
+    for record in records:
+        by_task[record["task"]].append(record)
+    stats = {}
+    for task, rows in by_task.items():
+        per_seed: dict[int, list[bool]] = defaultdict(list)
+        for row in rows:
+            per_seed[int(row["seed"])].append(bool(row["success"]))
+        rates = np.array([100.0 * np.mean(v) for _, v in sorted(per_seed.items())])
+        stderr = float(rates.std(ddof=1) / np.sqrt(len(rates))) if len(rates) > 1 else 0.0
+        versions = {int(row["task_set_version"]) for row in rows}
+        if len(versions) > 1:
+            raise ResultsError(f"{task}: records from task-set versions {sorted(versions)} mixed in one run")
+        stats[task] = TaskStats(float(rates.mean()), stderr, len(rows), len(rates),
+                                tuple(sorted({int(row["instance"]) for row in rows})), versions.pop())
+    return stats
+
+
+def check_comparable(model: str, stats: dict[str, TaskStats], oracle: dict[str, TaskStats]) -> None:
+    """Normalizing needs the same task-set version and the same instances per task."""
+    for task, s in stats.items():
+        if task not in oracle:
+            raise ResultsError(f"cannot normalize {model}: the oracle's results have no {task}")
+        o = oracle[task]
+        if s.task_set_version != o.task_set_version:
+            raise ResultsError(f"cannot normalize {model} on {task}: task-set version {s.task_set_version}, the "
+                               f"oracle's {o.task_set_version}")
+        if s.instances != o.instances:
+            only_model = sorted(set(s.instances) - set(o.instances))
+            only_oracle = sorted(set(o.instances) - set(s.instances))
+            raise ResultsError(f"cannot normalize {model} on {task}: different instances (only in {model}: "
+                               f"{only_model or 'none'}; only in the oracle: {only_oracle or 'none'})")
+
+
+def normalized_aggregate(stats: dict[str, TaskStats], oracle: dict[str, TaskStats]) -> float | None:
+    """Mean over tasks of success / oracle success, ×100; tasks the oracle never solves are left out."""
+    ratios = [s.success_pct / oracle[t].success_pct for t, s in stats.items() if oracle[t].success_pct > 0]
+    return 100.0 * float(np.mean(ratios)) if ratios else None
+
+
+def build_table(config: TableConfig) -> dict:
+    if not config.results:
+        raise ValueError("results: give at least one results file")
+    runs: dict[str, dict[str, TaskStats]] = {}
+    for path in config.results:
+        if not os.path.exists(path):
+            raise ValueError(f"results file {path!r} does not exist")
+        records = read_records(path)
+        if not records:
+            raise ResultsError(f"{path}: no episode records")
+        models = {r["model"] for r in records}
+        name = models.pop() if len(models) == 1 else os.path.splitext(os.path.basename(path))[0]
+        if name in runs:
+            name = os.path.splitext(os.path.basename(path))[0]
+        runs[name] = task_stats(records)
+    oracle = None
+    if config.normalize_by:
+        if not os.path.exists(config.normalize_by):
+            raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
+        oracle = task_stats(read_records(config.normalize_by))
+        for name, stats in runs.items():
+            check_comparable(name, stats, oracle)
+    tasks = list(dict.fromkeys(t for stats in runs.values() for t in stats))
+    table = {"tasks": tasks, "models": {}, "normalized_by": config.normalize_by or None}
+    for name, stats in runs.items():
+        table["models"][name] = {
+            "tasks": {t: vars(s) | {"instances": list(s.instances)} for t, s in stats.items()},
+            "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
+            "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
+        }
+    return table
+
+
+def markdown(table: dict) -> str:
+    tasks = table["tasks"]
+    header = ["model", *map(short_task, tasks), "mean success %"]
+    if table["normalized_by"]:
+        header.append("aggregate (normalized)")
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, model in table["models"].items():
+        cells = [name]
+        for task in tasks:
+            s = model["tasks"].get(task)
+            cells.append(f"{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}" if s else "-")
+        cells.append(f"{model['mean_success_pct']:.2f}")
+        if table["normalized_by"]:
+            value = model["normalized_aggregate"]
+            cells.append("-" if value is None else f"{value:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    episodes = {name: sum(s["episodes"] for s in m["tasks"].values()) for name, m in table["models"].items()}
+    lines.append("")
+    lines.append("success % per task: mean ± standard error over seeds; episodes: "
+                 + ", ".join(f"{name} {n}" for name, n in episodes.items()))
+    return "\n".join(lines)
+
+
+def csv_text(table: dict) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["model", "task", "success_pct", "stderr_pct", "episodes", "seeds", "normalized_aggregate"])
+    for name, model in table["models"].items():
+        for task, s in model["tasks"].items():
+            writer.writerow([name, task, f"{s['success_pct']:.4f}", f"{s['stderr_pct']:.4f}", s["episodes"],
+                             s["seeds"], "" if model["normalized_aggregate"] is None
+                             else f"{model['normalized_aggregate']:.4f}"])
+    return buffer.getvalue()
+
+
+def bar_chart(table: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sim_envs.cli import write_atomically
+
+    tasks, models = table["tasks"], list(table["models"])
+    width = 0.8 / max(1, len(models))
+    figure, axis = plt.subplots(figsize=(1.6 + 1.3 * len(tasks), 3.6))
+    for m, name in enumerate(models):
+        rows = [table["models"][name]["tasks"].get(t) for t in tasks]
+        x = np.arange(len(tasks)) + (m - (len(models) - 1) / 2) * width
+        axis.bar(x, [r["success_pct"] if r else 0 for r in rows], width,
+                 yerr=[r["stderr_pct"] if r else 0 for r in rows], label=name, capsize=2)
+    axis.set_xticks(np.arange(len(tasks)), [short_task(t) for t in tasks], rotation=20, ha="right", fontsize=8)
+    axis.set_ylabel("success %")
+    axis.set_ylim(0, 100)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    write_atomically(path, lambda tmp: figure.savefig(tmp, format="png", dpi=120))
+    plt.close(figure)
+
+
+def write_table(config: TableConfig) -> tuple[str, list[str]]:
+    """The Markdown table (also printed by the CLI) and the files written beside it."""
+    from sim_envs.cli import write_atomically
+
+    table = build_table(config)
+    folder = config.out or os.path.dirname(os.path.abspath(config.results[0]))
+    os.makedirs(folder, exist_ok=True)
+    text = markdown(table)
+    paths = [os.path.join(folder, name) for name in ("table.md", "table.csv", "eval_info.json", "success.png")]
+
+    def write_text(content: str):
+        def write(tmp: str) -> None:
+            with open(tmp, "w") as f:
+                f.write(content)
+        return write
+    write_atomically(paths[0], write_text(text + "\n"))
+    write_atomically(paths[1], write_text(csv_text(table)))
+    write_atomically(paths[2], write_text(json.dumps(table, indent=1) + "\n"))
+    bar_chart(table, paths[3])
+    return text, paths
