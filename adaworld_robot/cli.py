@@ -5,6 +5,7 @@ import argparse
 import sys
 from dataclasses import MISSING, fields
 
+from adaworld_robot import evaluation
 from adaworld_robot.checkpoints import CheckpointError
 from adaworld_robot.data import DataError
 from adaworld_robot.recipes import AdaptRun, LAMRun, RolloutRun, WorldModelRun
@@ -49,10 +50,16 @@ def main(argv: list[str] | None = None) -> int:
         add_config_arguments(sub.add_argument_group("training"), TrainConfig, train_defaults)
     rollout = commands.add_parser("rollout", help="GIF of real vs predicted frames for a dataset clip")
     add_config_arguments(rollout, RolloutRun)
+    evaluate = commands.add_parser("evaluate", help="per-step PSNR/SSIM of open-loop rollouts on held-out demos "
+                                                    "(and the LAMs' ΔPSNR)", description=evaluation.__doc__)
+    add_config_arguments(evaluate, evaluation.EvaluateRun)
     args = parser.parse_args(argv)
     try:
         from adaworld_robot import recipes
 
+        if args.command == "evaluate":
+            print(evaluation.format_results(evaluation.evaluate(config_from_arguments(evaluation.EvaluateRun, args))))
+            return 0
         if args.command == "rollout":
             for name, value in recipes.rollout_gif(config_from_arguments(RolloutRun, args)).items():
                 print(f"{name:18s} {value:.2f}")

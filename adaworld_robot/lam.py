@@ -16,6 +16,7 @@ from torch import nn
 
 from adaworld_robot.layers import SpatialBlock, SpatioTemporalBlock, patchify, sinusoidal_position_embedding_2d, \
     unpatchify
+from adaworld_robot.metrics import psnr
 
 
 @dataclass(frozen=True)
@@ -155,9 +156,3 @@ class LatentActionModel(nn.Module):
         other = self.decoder(x[:, 0], mu.roll(1, dims=0)).clamp(0, 1)
         psnr_own, psnr_other = psnr(own, x[:, 1]).mean().item(), psnr(other, x[:, 1]).mean().item()
         return {"psnr_db": psnr_own, "psnr_other_latent_db": psnr_other, "delta_psnr_db": psnr_own - psnr_other}
-
-
-def psnr(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """Per-sample PSNR in dB of images in [0, 1]: (B, H, W, C) -> (B,)."""
-    mse = (prediction - target).pow(2).flatten(1).mean(dim=1).clamp_min(1e-10)
-    return 10 * torch.log10(1.0 / mse)

@@ -10,7 +10,8 @@ import torch
 from adaworld_robot import checkpoints, loading
 from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig, fit_adapter
 from adaworld_robot.data import ClipSampler, DataError, Trajectories, load_trajectories
-from adaworld_robot.lam import LAMConfig, LatentActionModel, psnr
+from adaworld_robot.lam import LAMConfig, LatentActionModel
+from adaworld_robot.metrics import psnr
 from adaworld_robot.train import Trainer, TrainConfig, train_config_record
 from adaworld_robot.world_model import WorldModel, WorldModelConfig
 

@@ -173,6 +173,8 @@ def _worker_init() -> None:
 # --- the run -----------------------------------------------------------------------------------------------------
 def _content(config: CollectConfig) -> dict:
     values = asdict(config)
+    if config.mix:  # the mix names the envs and policies; --env/--policy (and their defaults) are unused
+        values["envs"], values["policy"] = None, None
     return {name: list(values[name]) if isinstance(values[name], tuple) else values[name] for name in CONTENT_FIELDS}
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from sim_envs.base import CorpusEnv
+from sim_envs.base import CorpusEnv, SimulationUnstableError
 from sim_envs.render import FreeCamera, RenderConfig, Renderer
 
 FRAME_SECONDS = 0.05
@@ -45,9 +45,16 @@ class DMCSuiteEnv(CorpusEnv):
         self._time_step = self._env.reset()
 
     def _apply_action(self, action: np.ndarray) -> None:
+        from dm_control.rl.control import PhysicsError
+
         scaled = self._low + (action + 1.0) / 2.0 * (self._high - self._low)
         for _ in range(self._repeat):
-            self._time_step = self._env.step(scaled)
+            try:
+                self._time_step = self._env.step(scaled)
+            except PhysicsError as error:  # dm_control's own divergence check: the same as our BADQACC one
+                name = self.spec.id if self.spec else type(self).__name__
+                raise SimulationUnstableError(f"{name}: the simulation went unstable ({error}); discard this "
+                                              "episode") from None
             if self._time_step.last():  # the task's own time limit: start over rather than stop the video
                 self._time_step = self._env.reset()
         mujoco.mj_forward(self.model, self.data)

@@ -163,6 +163,32 @@ def test_adaptation_lowers_prediction_error_where_the_action_moves_a_square(vide
                           "--warmup-steps", "5", "--precision", "fp32", "--no-progress", "--ema-decay", "0"]) == 0
     after = _prediction_error(loading.load(adapted_out, expect="adapted_world_model"), video)
     assert after < 0.8 * before
+    # the held-out evaluation: per-step scores of the model and of the copy-last-frame baseline, as JSON too
+    from adaworld_robot.evaluation import EvaluateRun, evaluate, format_results
+
+    results = evaluate(EvaluateRun(checkpoints=(adapted_out,), data=(video,), horizon=4, out=str(tmp_path / "e.json")))
+    (name, scores), = results["models"].items()
+    assert name.startswith("action-agnostic") and len(scores["psnr_db"]) == len(scores["ssim"]) == 4
+    assert results["demos"] == 2 and all(s < 1.0 for s in results["copy_last_frame"]["ssim"])
+    assert json.load(open(tmp_path / "e.json"))["models"][name] == scores
+    assert "copy last frame" in format_results(results)
+
+
+def test_psnr_and_ssim_follow_their_definitions():
+    from adaworld_robot.metrics import psnr, ssim
+
+    rng = torch.Generator().manual_seed(0)
+    image = torch.rand(2, 64, 64, 3, generator=rng)
+    torch.testing.assert_close(ssim(image, image), torch.ones(2))
+    torch.testing.assert_close(psnr(image, (image + 0.1).clamp(0, 1)), psnr(image, (image + 0.1).clamp(0, 1)))
+    torch.testing.assert_close(psnr(torch.zeros(1, 8, 8, 3), torch.full((1, 8, 8, 3), 0.1)), torch.tensor([20.0]))
+    noisy = [ssim(image, (image + level * torch.randn(image.shape, generator=rng)).clamp(0, 1)).mean().item()
+             for level in (0.05, 0.2)]
+    assert 1.0 > noisy[0] > noisy[1] > 0.0
+    # a uniform brightness change on a flat image: SSIM = (2 μx μy + c1) / (μx² + μy² + c1), the luminance term
+    flat_a, flat_b = torch.full((1, 16, 16, 3), 0.5), torch.full((1, 16, 16, 3), 0.25)
+    c1 = 0.01 ** 2
+    torch.testing.assert_close(ssim(flat_a, flat_b), torch.tensor([(2 * 0.5 * 0.25 + c1) / (0.25 + 0.0625 + c1)]))
 
 
 def test_fit_adapter_regresses_latents_and_discrete_init_averages():

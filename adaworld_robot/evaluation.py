@@ -1,0 +1,115 @@
+"""``adaworld-robot evaluate``: how well checkpoints predict held-out video.
+
+Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions, PSNR and SSIM
+per predicted step, beside the copy-last-frame baseline (predicting that nothing moves). LAM checkpoints: ΔPSNR
+controllability (decoder PSNR with each pair's own latent action minus with another pair's).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+
+from adaworld_robot import checkpoints, loading
+from adaworld_robot.data import DataError, load_trajectories
+from adaworld_robot.metrics import psnr, ssim
+
+
+@dataclass
+class EvaluateRun:
+    checkpoints: tuple[str, ...] = field(default=(), metadata={
+        "help": "adapted world-model and/or LAM checkpoints (run folders or step folders)"})
+    data: tuple[str, ...] = field(default=(), metadata={"help": "dataset HDF5 files; their validation split is used"})
+    env_id: str = field(default="", metadata={"help": "only demos of this env (default: all in the files)"})
+    demos: int = field(default=64, metadata={"help": "held-out demos to evaluate on"})
+    context: int = field(default=2, metadata={"help": "real frames given as context"})
+    horizon: int = field(default=10, metadata={"help": "frames predicted open loop"})
+    sampling_steps: int = field(default=0, metadata={"help": "denoising steps (0: the model's default)"})
+    seed: int = field(default=0, metadata={"help": "seed of the sampler's noise"})
+    out: str = field(default="", metadata={"help": "write the results as JSON here too"})
+
+
+def label(path: str) -> str:
+    config = checkpoints.read_config(path)
+    if config.get("kind") == "adapted_world_model":
+        name = "adaworld" if config.get("action_condition") == "latent" else "action-agnostic"
+        return f"{name} ({os.path.basename(os.path.normpath(path))})"
+    return f"{config.get('kind')} ({os.path.basename(os.path.normpath(path))})"
+
+
+def per_step_scores(predicted: torch.Tensor, real: torch.Tensor) -> dict[str, list[float]]:
+    """predicted, real: (D, N, H, W, 3) in [0, 1] -> mean PSNR and SSIM over demos per step."""
+    d, n = real.shape[:2]
+    flat_p, flat_r = predicted.reshape(d * n, *real.shape[2:]), real.reshape(d * n, *real.shape[2:])
+    return {"psnr_db": psnr(flat_p, flat_r).reshape(d, n).mean(0).tolist(),
+            "ssim": ssim(flat_p, flat_r).reshape(d, n).mean(0).tolist()}
+
+
+@torch.no_grad()
+def evaluate(run: EvaluateRun) -> dict:
+    if not run.checkpoints:
+        raise ValueError("checkpoints: give at least one checkpoint")
+    if run.context < 1 or run.horizon < 1 or run.demos < 1:
+        raise ValueError("context, horizon and demos must be >= 1")
+    trajectories = load_trajectories(run.data, "valid", env_id=run.env_id or None)
+    needed = run.context + run.horizon
+    chosen = [i for i, frames in enumerate(trajectories.frames) if len(frames) >= needed][:run.demos]
+    if not chosen:
+        raise DataError(f"no validation demo has {needed} frames (context {run.context} + horizon {run.horizon})")
+    frames = torch.as_tensor(np.stack([trajectories.frames[i][:needed] for i in chosen]))  # D T H W 3 uint8
+    real = frames[:, run.context:].float() / 255.0
+    results = {"run": asdict(run), "demos": len(chosen),
+               "copy_last_frame": per_step_scores(
+                   frames[:, run.context - 1:run.context].float().div(255.0).expand_as(real).contiguous(), real),
+               "models": {}}
+    for path in run.checkpoints:
+        kind = checkpoints.read_config(path).get("kind")
+        if kind == "lam":
+            lam = loading.load(path, expect="lam")
+            pairs = torch.stack([frames[:, :-1], frames[:, 1:]], dim=2).flatten(0, 1)  # D(T-1) 2 H W 3
+            # shuffled, so the "other" latent of a pair (its neighbour in the chunk) comes from another clip
+            pairs = pairs[torch.randperm(len(pairs), generator=torch.Generator().manual_seed(run.seed))]
+            scores = [lam.controllability(chunk) for chunk in pairs.split(256)]
+            results["models"][label(path)] = {k: float(np.mean([s[k] for s in scores])) for k in scores[0]}
+            continue
+        model = loading.load(path, expect=("adapted_world_model", "lam"))
+        if trajectories.actions is None:
+            raise DataError("evaluate: the validation demos carry no actions of one size; a rollout needs them")
+        actions = torch.as_tensor(np.stack([trajectories.actions[i][run.context - 1:needed - 1] for i in chosen]))
+        if actions.shape[2] != model.adapter.config.action_dim:
+            raise ValueError(f"{path} takes {model.adapter.config.action_dim}-D actions; the data has "
+                             f"{actions.shape[2]}-D ones")
+        predicted = model.rollout(frames[:, :run.context], actions, run.sampling_steps or None,
+                                  torch.Generator().manual_seed(run.seed)).clamp(0, 1)
+        results["models"][label(path)] = per_step_scores(predicted, real)
+    if run.out:
+        os.makedirs(os.path.dirname(os.path.abspath(run.out)) or ".", exist_ok=True)
+        tmp = run.out + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(results, f, indent=1)
+        os.replace(tmp, run.out)
+    return results
+
+
+def format_results(results: dict) -> str:
+    """Per-step PSNR / SSIM table of the world models and the baseline, then the LAMs' ΔPSNR."""
+    rollouts = {"copy last frame": results["copy_last_frame"]}
+    rollouts.update({k: v for k, v in results["models"].items() if "psnr_db" in v and isinstance(v["psnr_db"], list)})
+    names = list(rollouts)
+    lines = [f"{results['demos']} held-out demos; PSNR dB / SSIM per open-loop step",
+             f"{'step':>4} " + " ".join(f"{name[:28]:>28}" for name in names)]
+    steps = len(results["copy_last_frame"]["psnr_db"])
+    for t in range(steps):
+        lines.append(f"{t + 1:>4} " + " ".join(f"{rollouts[n]['psnr_db'][t]:>19.2f} / {rollouts[n]['ssim'][t]:.3f}"
+                                              for n in names))
+    lines.append(f"{'mean':>4} " + " ".join(f"{np.mean(rollouts[n]['psnr_db']):>19.2f} / "
+                                            f"{np.mean(rollouts[n]['ssim']):.3f}" for n in names))
+    for name, scores in results["models"].items():
+        if "delta_psnr_db" in scores:
+            lines.append(f"{name}: PSNR {scores['psnr_db']:.2f} dB with its own latent, "
+                         f"{scores['psnr_other_latent_db']:.2f} with another clip's: ΔPSNR "
+                         f"{scores['delta_psnr_db']:.2f} dB")
+    return "\n".join(lines)
