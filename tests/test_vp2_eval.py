@@ -219,3 +219,10 @@ def test_the_protocol_cost_without_a_trained_classifier_says_how_to_train_one(tm
     with pytest.raises(ValueError, match="no success classifier for vp2/RoboDesk-PushRed-v0 .* vp2-eval train-classifier"):
         run(RunConfig(model="simulator", suite=(PUSH_RED,), seeds=(1,), workers=1, tasks_dir=str(tmp_path / "tasks"),
                       out=str(tmp_path / "r.jsonl"), progress=False))
+
+
+def test_an_episode_whose_simulation_diverges_ends_there_and_is_recorded(tmp_path):
+    # A regression fixture found by the random run: uniform actions drive the PushBlue IK unstable at step 6.
+    written = run(RunConfig(model="random", suite=("vp2/RoboDesk-PushBlue-v0",), instances=(24,), seeds=(4,),
+                            out=str(tmp_path / "r.jsonl"), progress=False))
+    assert written[0]["unstable_step"] == 6 and written[0]["success"] is False

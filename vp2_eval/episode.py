@@ -1,6 +1,7 @@
 """One evaluation episode as the VP² protocol runs it: restore the instance, one zero action (the original's reset
 takes it), then 15 agent steps, the first of them zeros and the other 14 each the first action of a fresh MPPI plan
 over the last two frames; success if the task is solved at any of the 16 recorded states, judged from simulator state.
+An episode whose simulation goes unstable ends there (recorded in the results).
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Callable
 import numpy as np
 
 from data_gen.task_sets import TaskInstance
+from sim_envs.base import SimulationUnstableError
 
 EPISODE_STEPS = 15  # agent steps; the first is a zero action
 CONTEXT_FRAMES = 2
@@ -25,6 +27,7 @@ class EpisodeResult:
     model_seconds: float = 0.0  # inside model.predict, summed over the episode
     executed: list[np.ndarray] = field(default_factory=list)  # the 16 recorded frames, uint8
     predicted: list[np.ndarray] = field(default_factory=list)  # per plan: the best sequence's predicted frames
+    unstable_step: int | None = None  # the agent step at which the simulation went unstable, ending the episode
 
 
 class TimedModel:
@@ -77,7 +80,13 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
                 action = previous_plan[0]
                 if info.get("best_prediction") is not None:
                     result.predicted.append(np.asarray(info["best_prediction"]))
-        frames.append(env.step(np.asarray(action, np.float32))[0]["image"])
+        try:
+            frames.append(env.step(np.asarray(action, np.float32))[0]["image"])
+        except SimulationUnstableError:
+            # MuJoCo reset the diverged state: nothing after this is the episode any more. It ends, unsolved
+            # unless it was solved before (rare: the RoboDesk IK against a button under extreme actions).
+            result.unstable_step = step + 1
+            break
         solved, score = judge(env, instance)
         result.success |= solved
         best = min(best, score)

@@ -22,12 +22,18 @@ def _worker_init(env_id: str) -> None:
 
 def play_sequences(env, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """Restore ``state`` before each sequence and render the frames it leads to: (S, N, A) -> (S, N, H, W, 3) uint8."""
+    from sim_envs.base import SimulationUnstableError
+
     frames = np.empty((len(actions), actions.shape[1], 64, 64, 3), np.uint8)
     for s, sequence in enumerate(actions):
         env.set_state(state)
         frames[s, 0] = env.render()
         for t in range(1, actions.shape[1]):
-            frames[s, t] = env.step(sequence[t].astype(np.float32))[0]["image"]
+            try:
+                frames[s, t] = env.step(sequence[t].astype(np.float32))[0]["image"]
+            except SimulationUnstableError:  # a diverging sample: its frames stop changing where it diverged
+                frames[s, t:] = frames[s, t - 1]
+                break
     return frames
 
 

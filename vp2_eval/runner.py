@@ -229,7 +229,7 @@ def run(config: RunConfig) -> list[dict]:
             record = {
                 "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
                 "success": bool(result.success), "final_score": result.final_score, "best_score": result.best_score,
-                "episode_seconds": round(seconds, 3),
+                "episode_seconds": round(seconds, 3), "unstable_step": result.unstable_step,
                 "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
                 "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
                 if result.planning_seconds else 0.0,
