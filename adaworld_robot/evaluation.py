@@ -1,7 +1,7 @@
 """``adaworld-robot evaluate``: how well checkpoints predict held-out video.
 
-Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions, PSNR and SSIM
-per predicted step, beside the copy-last-frame baseline (predicting that nothing moves). LAM checkpoints: ΔPSNR
+Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions (pretrained
+action-agnostic ones: with their zero condition), PSNR and SSIM per predicted step, beside the copy-last-frame baseline (predicting that nothing moves). LAM checkpoints: ΔPSNR
 controllability (decoder PSNR with each pair's own latent action minus with another pair's).
 """
 from __future__ import annotations
@@ -34,7 +34,7 @@ class EvaluateRun:
 
 def label(path: str) -> str:
     config = checkpoints.read_config(path)
-    if config.get("kind") == "adapted_world_model":
+    if config.get("kind") in ("adapted_world_model", "world_model"):
         name = "adaworld" if config.get("action_condition") == "latent" else "action-agnostic"
         return f"{name} ({os.path.basename(os.path.normpath(path))})"
     return f"{config.get('kind')} ({os.path.basename(os.path.normpath(path))})"
@@ -75,7 +75,16 @@ def evaluate(run: EvaluateRun) -> dict:
             scores = [lam.controllability(chunk) for chunk in pairs.split(256)]
             results["models"][label(path)] = {k: float(np.mean([s[k] for s in scores])) for k in scores[0]}
             continue
-        model = loading.load(path, expect=("adapted_world_model", "lam"))
+        model = loading.load(path, expect=("adapted_world_model", "world_model"))
+        if kind == "world_model":  # a pretrained one: only the action-agnostic kind can be driven without labels
+            if checkpoints.read_config(path).get("action_condition") != "zeros":
+                raise ValueError(f"{path}: a latent-action world model needs latent actions; evaluate its adapted "
+                                 "checkpoint instead")
+            zeros = torch.zeros(len(chosen), run.horizon, model.config.action_dim)
+            predicted = model.rollout(frames[:, :run.context], zeros, run.sampling_steps or None,
+                                      torch.Generator().manual_seed(run.seed)).clamp(0, 1)
+            results["models"][label(path)] = per_step_scores(predicted, real)
+            continue
         if trajectories.actions is None:
             raise DataError("evaluate: the validation demos carry no actions of one size; a rollout needs them")
         actions = torch.as_tensor(np.stack([trajectories.actions[i][run.context - 1:needed - 1] for i in chosen]))

@@ -37,6 +37,7 @@ class WorldModelRun:
     backbone: str = field(default="stacked", metadata={"help": "stacked or spatiotemporal"})
     dim: int = field(default=128, metadata={"help": "transformer width"})
     blocks: int = field(default=6, metadata={"help": "transformer blocks"})
+    patch_size: int = field(default=8, metadata={"help": "pixels per patch side (8: 64 tokens, 16: 16 tokens)"})
     memory: int = field(default=4, metadata={"help": "history frames K (training draws 1..K)"})
     limit_demos: int = field(default=0, metadata={"help": "use at most this many demos (0: all)"})
 
@@ -110,7 +111,8 @@ def _world_model_sampler(sampler: ClipSampler, latents: list[np.ndarray] | None,
 def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
     trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos))
     torch.manual_seed(train.seed)
-    config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, memory=run.memory)
+    config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
+                              memory=run.memory)
     latents = None
     if not run.action_agnostic:
         if not run.lam:
