@@ -83,6 +83,10 @@ class LatentActionDecoder(nn.Module):
         self.blocks = nn.ModuleList(SpatialBlock(c.dim, c.heads) for _ in range(c.decoder_blocks))
         self.norm = nn.LayerNorm(c.dim)
         self.head = nn.Linear(c.dim, c.patch_dim)
+        # Zero-initialised residual: the decoder starts as "copy frame t" (on the pretraining corpus, a random head
+        # left it below the copy baseline for 500+ steps, 24.2 vs 25.4 dB, with the latent unused: ΔPSNR 0.02 dB).
+        nn.init.zeros_(self.head.weight)
+        nn.init.zeros_(self.head.bias)
 
     def forward(self, frame: torch.Tensor, latent_action: torch.Tensor) -> torch.Tensor:
         """frame: (B, H, W, 3) in [0, 1], latent_action: (B, latent_dim) -> predicted next frame (B, H, W, 3)."""
