@@ -34,10 +34,12 @@ class EvaluateRun:
 
 def label(path: str) -> str:
     config = checkpoints.read_config(path)
+    where = os.path.normpath(path)
+    name = os.path.join(os.path.basename(os.path.dirname(where)), os.path.basename(where)) \
+        if os.path.basename(where).startswith("step_") else os.path.basename(where)
     if config.get("kind") in ("adapted_world_model", "world_model"):
-        name = "adaworld" if config.get("action_condition") == "latent" else "action-agnostic"
-        return f"{name} ({os.path.basename(os.path.normpath(path))})"
-    return f"{config.get('kind')} ({os.path.basename(os.path.normpath(path))})"
+        return f"{'adaworld' if config.get('action_condition') == 'latent' else 'action-agnostic'} ({name})"
+    return f"{config.get('kind')} ({name})"
 
 
 def per_step_scores(predicted: torch.Tensor, real: torch.Tensor) -> dict[str, list[float]]:
@@ -72,7 +74,9 @@ def evaluate(run: EvaluateRun) -> dict:
             pairs = torch.stack([frames[:, :-1], frames[:, 1:]], dim=2).flatten(0, 1)  # D(T-1) 2 H W 3
             # shuffled, so the "other" latent of a pair (its neighbour in the chunk) comes from another clip
             pairs = pairs[torch.randperm(len(pairs), generator=torch.Generator().manual_seed(run.seed))]
-            scores = [lam.controllability(chunk) for chunk in pairs.split(256)]
+            scores = [lam.controllability(chunk) | {"copy_psnr_db": psnr(chunk[:, 0].float() / 255,
+                                                                          chunk[:, 1].float() / 255).mean().item()}
+                      for chunk in pairs.split(256)]
             results["models"][label(path)] = {k: float(np.mean([s[k] for s in scores])) for k in scores[0]}
             continue
         model = loading.load(path, expect=("adapted_world_model", "world_model"))
@@ -120,5 +124,5 @@ def format_results(results: dict) -> str:
         if "delta_psnr_db" in scores:
             lines.append(f"{name}: PSNR {scores['psnr_db']:.2f} dB with its own latent, "
                          f"{scores['psnr_other_latent_db']:.2f} with another clip's: ΔPSNR "
-                         f"{scores['delta_psnr_db']:.2f} dB")
+                         f"{scores['delta_psnr_db']:.2f} dB (copying frame t: {scores['copy_psnr_db']:.2f} dB)")
     return "\n".join(lines)

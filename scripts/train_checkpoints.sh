@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# The data recipe and the training commands behind checkpoints/, in order. Every step resumes where it stopped
+# (collections from their shards, training runs from their last checkpoint) and is skipped once done, so the script
+# can be stopped at any moment and run again. On this 2-core CPU the whole recipe takes several sittings.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+BIN=.venv/bin
+WORKERS=${WORKERS:-2}
+
+collect() {  # collect OUT ARGS...: skipped when OUT exists, resumed when its shards do
+  local out=$1; shift
+  [ -f "$out" ] && return 0
+  local resume=""; [ -d "$out.parts" ] && resume="--resume"
+  "$BIN/data-gen" collect "$@" --workers "$WORKERS" --out "$out" $resume
+}
+train() {  # train RUN_DIR COMMAND ARGS...: resumed when RUN_DIR holds a checkpoint
+  local run=$1; shift
+  local resume=""; compgen -G "$run/step_*" >/dev/null && resume="--resume"
+  "$BIN/adaworld-robot" "$@" --out "$run" $resume
+}
+ROBODESK_ENVS=""
+for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
+  ROBODESK_ENVS="$ROBODESK_ENVS --env vp2/RoboDesk-$task-v0"
+done
+
+# 1. data: the action-free pretraining corpus (no benchmark env in it), then the benchmark robots' own trajectories
+collect data/pretrain.hdf5 --mix pretrain --episodes 2000 --steps 30 --noise 0.1
+collect data/robosuite_push.hdf5 --env vp2/RobosuitePush-v1 --policy scripted --episodes 5000 --steps 30 \
+  --noise 0.05 --seed 0
+collect data/robodesk_noise01.hdf5 $ROBODESK_ENVS --policy scripted --episodes 1400 --steps 30 --noise 0.1 \
+  --noise-beta 0 --seed 0
+collect data/robodesk_noise02.hdf5 $ROBODESK_ENVS --policy scripted --episodes 1400 --steps 30 --noise 0.2 \
+  --noise-beta 0 --seed 1
+
+# 2. action-aware pretraining: the LAM, then the world model on its latent actions, and the action-agnostic twin
+WM="--data data/pretrain.hdf5 --dim 128 --blocks 4 --patch-size 8 --memory 4 --steps 4000 --batch-size 32"
+train runs/lam train-lam --data data/pretrain.hdf5 --steps 4000 --batch-size 32
+train runs/wm_agnostic train-wm $WM --action-agnostic
+train runs/wm_adaworld train-wm $WM --lam runs/lam
+
+# 3. adaptation to raw actions (the paper's VP² setting: 1K steps, batch 32, lr 5e-4, pretrained weights at 0.1x)
+ROBODESK_DATA="data/robodesk_noise01.hdf5 data/robodesk_noise02.hdf5"
+train runs/adaworld_push adapt --data data/robosuite_push.hdf5 --world-model runs/wm_adaworld --lam runs/lam
+train runs/agnostic_push adapt --data data/robosuite_push.hdf5 --world-model runs/wm_agnostic
+train runs/adaworld_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_adaworld --lam runs/lam
+train runs/agnostic_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_agnostic
+
+# 4. the RoboDesk success classifiers of the protocol's planning cost (tasks/classifiers/)
+for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
+  [ -f "tasks/classifiers/RoboDesk-$task-v0.safetensors" ] || \
+    "$BIN/vp2-eval" train-classifier --task "vp2/RoboDesk-$task-v0" --data $ROBODESK_DATA
+done
+
+# 5. what is committed under checkpoints/: each run's last config.json and EMA weights, laid out for vp2-eval
+export_run() {  # export_run RUN_DIR DEST
+  local last; last=$(ls -d "$1"/step_* | sort | tail -1)
+  mkdir -p "$2"
+  cp "$last/config.json" "$last/ema.safetensors" "$2/"
+}
+export_run runs/lam checkpoints/lam
+export_run runs/adaworld_push checkpoints/adaworld/robosuite_push
+export_run runs/adaworld_robodesk checkpoints/adaworld/robodesk
+export_run runs/agnostic_push checkpoints/action_agnostic/robosuite_push
+export_run runs/agnostic_robodesk checkpoints/action_agnostic/robodesk
+du -sh checkpoints
