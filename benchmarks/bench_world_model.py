@@ -56,29 +56,37 @@ def main() -> None:
     parser.add_argument("--compile", action="store_true", help="also measure torch.compile")
     parser.add_argument("--dim", type=int, default=WorldModelConfig.dim)
     parser.add_argument("--blocks", type=int, default=WorldModelConfig.blocks)
+    parser.add_argument("--patch-size", type=int, default=WorldModelConfig.patch_size)
+    parser.add_argument("--backbones", nargs="+", default=list(BACKBONES), choices=BACKBONES)
+    parser.add_argument("--steps", type=int, nargs="+", default=[1, 2, 3], help="sampling steps to measure")
+    parser.add_argument("--no-training", action="store_true", help="skip the training-throughput table")
     args = parser.parse_args()
     dtypes = ["fp32", "bf16"] if cpu_has_bf16() else ["fp32"]
     rows = []
-    for backbone in BACKBONES:
-        config = WorldModelConfig(backbone=backbone, dim=args.dim, blocks=args.blocks)
+    for backbone in args.backbones:
+        config = WorldModelConfig(backbone=backbone, dim=args.dim, blocks=args.blocks, patch_size=args.patch_size)
         for dtype in dtypes:
             for compiled in ([False, True] if args.compile else [False]):
-                for steps in (1, 2, 3):
+                for steps in args.steps:
                     model = WorldModel(config).eval()
                     rate = planning_rate(model, args.batch, args.horizon, steps, dtype, compiled)
                     rows.append((backbone, dtype, "yes" if compiled else "no", steps, rate,
                                  args.batch * 10 / rate, parameter_count(model) / 1e6))
                     print(*rows[-1], flush=True)
     print(f"\nplanning sampler, batch {args.batch}, world model dim {args.dim}, {args.blocks} blocks, "
+          f"{args.patch_size}x{args.patch_size} patches, "
           f"torch threads {torch.get_num_threads()}")
     print(f"{'backbone':15s} {'dtype':5s} {'compile':7s} {'steps':>5s} {'frames/s':>9s} {'200x10 call s':>13s} "
           f"{'params M':>8s}")
     for backbone, dtype, compiled, steps, rate, call, params in rows:
         print(f"{backbone:15s} {dtype:5s} {compiled:7s} {steps:5d} {rate:9.0f} {call:13.2f} {params:8.2f}")
+    if args.no_training:
+        return
     print(f"\ntraining throughput, batch 32")
     for name, model in [("lam", LatentActionModel(LAMConfig())),
-                        *[(f"world model {b}", WorldModel(WorldModelConfig(backbone=b, dim=args.dim,
-                                                                           blocks=args.blocks))) for b in BACKBONES]]:
+                        *[(f"world model {b}", WorldModel(WorldModelConfig(backbone=b, dim=args.dim, blocks=args.blocks,
+                                                                           patch_size=args.patch_size)))
+                          for b in args.backbones]]:
         for dtype in dtypes:
             print(f"{name:26s} {dtype:5s} {training_rate(model, 32, dtype):8.1f} samples/s", flush=True)
 

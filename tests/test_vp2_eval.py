@@ -226,3 +226,16 @@ def test_an_episode_whose_simulation_diverges_ends_there_and_is_recorded(tmp_pat
     written = run(RunConfig(model="random", suite=("vp2/RoboDesk-PushBlue-v0",), instances=(24,), seeds=(4,),
                             out=str(tmp_path / "r.jsonl"), progress=False))
     assert written[0]["unstable_step"] == 6 and written[0]["success"] is False
+
+
+ORACLE_INSTANCE = 0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="session 2: the oracle left instance 0 unsolved (RobosuitePush-v1, seed 1); to investigate",
+                   strict=False)
+def test_the_simulator_oracle_solves_a_robosuite_push_instance(tmp_path):
+    """The protocol's MPPI (200 × 10) with the ground truth as its model: ~3 minutes on 2 cores (-m slow)."""
+    written = run(RunConfig(model="simulator", suite=("vp2/RobosuitePush-v1",), instances=(ORACLE_INSTANCE,),
+                            seeds=(1,), workers=2, out=str(tmp_path / "r.jsonl"), progress=False))
+    assert written[0]["success"], f"best score {written[0]['best_score']:.3f} m (success < 0.05 m)"
