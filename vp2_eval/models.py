@@ -17,7 +17,17 @@ def _worker_init(env_id: str) -> None:
     global _WORKER_ENV
     import sim_envs
 
+    _close_worker_env()
     _WORKER_ENV = sim_envs.make(env_id).unwrapped
+
+
+def _close_worker_env() -> None:
+    """Close the in-process env explicitly: under OSMesa, a GL context freed later by the garbage collector breaks
+    the context current at that moment (the next env's frames came back as garbage)."""
+    global _WORKER_ENV
+    if _WORKER_ENV is not None:
+        _WORKER_ENV.close()
+        _WORKER_ENV = None
 
 
 def play_sequences(env, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -71,6 +81,8 @@ class SimulatorModel:
         if self._pool is not None:
             self._pool.terminate()
             self._pool = None
+        else:
+            _close_worker_env()
 
 
 class WorldModelPlanningModel:
