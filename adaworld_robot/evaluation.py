@@ -68,7 +68,8 @@ def evaluate(run: EvaluateRun) -> dict:
                    frames[:, run.context - 1:run.context].float().div(255.0).expand_as(real).contiguous(), real),
                "models": {}}
     for path in run.checkpoints:
-        kind = checkpoints.read_config(path).get("kind")
+        config = checkpoints.read_config(path)
+        kind = config.get("kind")
         if kind == "lam":
             lam = loading.load(path, expect="lam")
             pairs = torch.stack([frames[:, :-1], frames[:, 1:]], dim=2).flatten(0, 1)  # D(T-1) 2 H W 3
@@ -81,7 +82,7 @@ def evaluate(run: EvaluateRun) -> dict:
             continue
         model = loading.load(path, expect=("adapted_world_model", "world_model"))
         if kind == "world_model":  # a pretrained one: only the action-agnostic kind can be driven without labels
-            if checkpoints.read_config(path).get("action_condition") != "zeros":
+            if config.get("action_condition") != "zeros":
                 raise ValueError(f"{path}: a latent-action world model needs latent actions; evaluate its adapted "
                                  "checkpoint instead")
             zeros = torch.zeros(len(chosen), run.horizon, model.config.action_dim)

@@ -67,8 +67,7 @@ def checkpoint_for(config: RunConfig, task: str) -> str:
 def checkpoint_hash(path: str) -> str:
     from adaworld_robot import checkpoints
 
-    resolved = path if os.path.exists(os.path.join(path, checkpoints.CONFIG)) else checkpoints.latest(path)
-    return file_hash(os.path.join(resolved, checkpoints.EMA))
+    return file_hash(os.path.join(checkpoints.resolve(path), checkpoints.EMA))
 
 
 def validate(config: RunConfig) -> list[str]:
