@@ -8,6 +8,7 @@ from dataclasses import MISSING, fields
 from adaworld_robot import evaluation
 from adaworld_robot.checkpoints import CheckpointError
 from adaworld_robot.data import DataError
+from adaworld_robot.distributed import Distributed
 from adaworld_robot.recipes import AdaptRun, LAMRun, RolloutRun, WorldModelRun
 from adaworld_robot.train import TrainConfig, TrainingError
 
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         recipe = {"train-lam": recipes.train_lam, "train-wm": recipes.train_world_model,
                   "adapt": recipes.adapt}[args.command]
         history = recipe(run, train)
-        if history:
+        if history and Distributed.from_environment().is_main:
             print(f"finished at step {history[-1]['step']}: loss {history[-1]['loss']:.5f}; checkpoints in {run.out}")
     except KeyboardInterrupt:
         print("\nadaworld-robot: interrupted; continue with the same command and --resume", file=sys.stderr)

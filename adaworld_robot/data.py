@@ -45,9 +45,12 @@ def _demo_names(f: h5py.File, split: str | None) -> list[str]:
 
 
 def load_trajectories(paths: list[str] | tuple[str, ...], split: str | None = "train", env_id: str | None = None,
-                      limit: int | None = None) -> Trajectories:
-    """Demos of the given split from one or more files, optionally only one env's, at most ``limit`` of them."""
+                      limit: int | None = None, shard: tuple[int, int] = (0, 1)) -> Trajectories:
+    """Demos of the given split from one or more files, optionally only one env's, at most ``limit`` of them;
+    ``shard`` (index, count) keeps every count-th of those, from the index on (one data-parallel process's share)."""
+    shard_index, shard_count = shard
     frames, actions, env_ids, sources = [], [], [], []
+    seen = 0
     for path in paths:
         if not os.path.exists(path):
             raise DataError(f"{path}: no such dataset file")
@@ -63,6 +66,11 @@ def load_trajectories(paths: list[str] | tuple[str, ...], split: str | None = "t
                 demo_env = str(demo.attrs.get("env_id", ""))
                 if env_id is not None and demo_env != env_id:
                     continue
+                if limit is not None and seen >= limit:
+                    break
+                seen += 1
+                if (seen - 1) % shard_count != shard_index:
+                    continue
                 images = demo["obs"]["image"][()]
                 if images.dtype != np.uint8 or images.shape[1:] != FRAME_SHAPE:
                     raise DataError(f"{path}:{name}: frames are {images.dtype} {images.shape[1:]}, expected uint8 "
@@ -71,8 +79,6 @@ def load_trajectories(paths: list[str] | tuple[str, ...], split: str | None = "t
                 actions.append(demo["actions"][()].astype(np.float32) if "actions" in demo else None)
                 env_ids.append(demo_env)
                 sources.append(f"{path}:{name}")
-                if limit is not None and len(frames) >= limit:
-                    break
     if not frames:
         raise DataError(f"no demos found in {', '.join(paths)} (split {split!r}"
                         + (f", env {env_id!r})" if env_id else ")"))

@@ -3,8 +3,16 @@
 Encoder: two consecutive frames cut into 8×8 patches, a learnable action token per frame, sinusoidal spatial position
 embedding, L spatiotemporal blocks; the second frame's action token gives μ and log σ of a 32-d latent action.
 Decoder: a spatial transformer that predicts frame t+1 in pixels from frame t's patches and the latent action.
-β-VAE objective: reconstruction + β·KL (β = 2e-4, the paper's, against a pixel-summed likelihood). ``discrete=True`` swaps the Gaussian for an
-8-code VQ codebook (the paper's "discrete condition" baseline).
+β-VAE objective: reconstruction + β·KL (β = 2e-4, the paper's, against a pixel-summed likelihood). ``discrete=True``
+swaps the Gaussian for an 8-code VQ codebook (the paper's "discrete condition" baseline).
+
+Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
+square video (an 8×8 square each action moves by up to 6 pixels; dim 64, 2 + 2 blocks, 400 steps of batch 32) ΔPSNR
+stayed at 0.00 dB and the latent's spread over clips at 0.001, where a decoder fed the true action reaches 3.4 dB:
+- ``difference_input``: the second frame's patch tokens also embed its difference to the first frame, so the few
+  patches that change stand out from a mostly static scene (alone: ΔPSNR 2.2 dB);
+- ``position_scale``: the fixed sinusoidal position embedding at amplitude 0.02 (ViT's initialisation scale) rather
+  than 1, where it drowned the patch contents (the embedded contents varied by 0.03 across clips; with both, 3.4 dB).
 """
 from __future__ import annotations
 
@@ -32,6 +40,8 @@ class LAMConfig:
     discrete: bool = False
     codebook_size: int = 8
     commitment: float = 0.25
+    difference_input: bool = True  # deviation: see the module docstring
+    position_scale: float = 0.02  # deviation: see the module docstring
 
     @property
     def grid(self) -> int:
@@ -53,7 +63,9 @@ class LatentActionEncoder(nn.Module):
         c = config
         self.config = c
         self.patch_embed = nn.Linear(c.patch_dim, c.dim)
-        self.register_buffer("position", sinusoidal_position_embedding_2d(c.grid, c.dim), persistent=False)
+        self.difference_embed = nn.Linear(c.patch_dim, c.dim) if c.difference_input else None
+        self.register_buffer("position", c.position_scale * sinusoidal_position_embedding_2d(c.grid, c.dim),
+                             persistent=False)
         self.action_tokens = nn.Parameter(torch.zeros(2, c.dim))  # one learnable token per frame
         nn.init.normal_(self.action_tokens, std=0.02)
         self.blocks = nn.ModuleList(SpatioTemporalBlock(c.dim, c.heads) for _ in range(c.encoder_blocks))
@@ -62,8 +74,11 @@ class LatentActionEncoder(nn.Module):
 
     def forward(self, pair: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """pair: (B, 2, H, W, 3) in [0, 1] -> μ, log σ: (B, latent_dim) each."""
-        b = pair.shape[0]
-        x = self.patch_embed(patchify(pair, self.config.patch_size)) + self.position  # B 2 N D
+        b, patch = pair.shape[0], self.config.patch_size
+        x = self.patch_embed(patchify(pair, patch)) + self.position  # B 2 N D
+        if self.difference_embed is not None:  # the second frame's tokens also see what changed
+            change = self.difference_embed(patchify((pair[:, 1] - pair[:, 0])[:, None], patch))  # B 1 N D
+            x = torch.cat([x[:, :1], x[:, 1:] + change], dim=1)
         tokens = self.action_tokens[None, :, None, :].expand(b, 2, 1, -1)  # B 2 1 D
         x = torch.cat([tokens, x], dim=2)  # B 2 N+1 D
         for block in self.blocks:
@@ -78,7 +93,8 @@ class LatentActionDecoder(nn.Module):
         c = config
         self.config = c
         self.patch_embed = nn.Linear(c.patch_dim, c.dim)
-        self.register_buffer("position", sinusoidal_position_embedding_2d(c.grid, c.dim), persistent=False)
+        self.register_buffer("position", c.position_scale * sinusoidal_position_embedding_2d(c.grid, c.dim),
+                             persistent=False)
         self.action_embed = nn.Linear(c.latent_dim, c.dim)
         self.blocks = nn.ModuleList(SpatialBlock(c.dim, c.heads) for _ in range(c.decoder_blocks))
         self.norm = nn.LayerNorm(c.dim)

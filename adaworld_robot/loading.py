@@ -9,16 +9,20 @@ from adaworld_robot.lam import LAMConfig, LatentActionModel
 from adaworld_robot.world_model import WorldModel, WorldModelConfig
 
 KINDS = ("lam", "world_model", "adapted_world_model")
+# Fields added after checkpoints were written: a config without one was trained before it, with this value.
+LEGACY_LAM_FIELDS = {"difference_input": False, "position_scale": 1.0}
+LEGACY_WORLD_MODEL_FIELDS = {"predict_change": False, "position_scale": 1.0}
 
 
 def build(config: dict) -> torch.nn.Module:
     kind = config.get("kind")
     if kind == "lam":
-        return LatentActionModel(LAMConfig(**config["model"]))
+        return LatentActionModel(LAMConfig(**{**LEGACY_LAM_FIELDS, **config["model"]}))
+    world_model_config = {**LEGACY_WORLD_MODEL_FIELDS, **config.get("model", {})}
     if kind == "world_model":
-        return WorldModel(WorldModelConfig(**config["model"]))
+        return WorldModel(WorldModelConfig(**world_model_config))
     if kind == "adapted_world_model":
-        return AdaptedWorldModel(WorldModel(WorldModelConfig(**config["model"])),
+        return AdaptedWorldModel(WorldModel(WorldModelConfig(**world_model_config)),
                                  ActionAdapter(AdapterConfig(**config["adapter"])))
     raise checkpoints.CheckpointError(f"checkpoint kind {kind!r} is unknown; valid choices: {', '.join(KINDS)}")
 

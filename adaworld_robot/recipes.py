@@ -10,6 +10,7 @@ import torch
 from adaworld_robot import checkpoints, loading
 from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig, fit_adapter
 from adaworld_robot.data import ClipSampler, DataError, Trajectories, load_trajectories
+from adaworld_robot.distributed import Distributed
 from adaworld_robot.lam import LAMConfig, LatentActionModel
 from adaworld_robot.metrics import psnr
 from adaworld_robot.train import Trainer, TrainConfig, train_config_record
@@ -71,7 +72,8 @@ def _limit(value: int) -> int | None:
 
 # --- LAM ---------------------------------------------------------------------------------------------------------
 def train_lam(run: LAMRun, train: TrainConfig) -> list[dict]:
-    trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos))
+    trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos),
+                                     shard=Distributed.from_environment().shard)
     torch.manual_seed(train.seed)
     config = LAMConfig(dim=run.dim, encoder_blocks=run.encoder_blocks, decoder_blocks=run.decoder_blocks,
                        beta=run.beta, discrete=run.discrete)
@@ -109,7 +111,8 @@ def _world_model_sampler(sampler: ClipSampler, latents: list[np.ndarray] | None,
 
 # --- world model -------------------------------------------------------------------------------------------------
 def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
-    trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos))
+    trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos),
+                                     shard=Distributed.from_environment().shard)
     torch.manual_seed(train.seed)
     config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
                               memory=run.memory)
@@ -129,7 +132,8 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
 
 # --- adaptation --------------------------------------------------------------------------------------------------
 def adapt(run: AdaptRun, train: TrainConfig) -> list[dict]:
-    trajectories = load_trajectories(run.data, "train", env_id=run.env_id or None, limit=_limit(run.limit_demos))
+    trajectories = load_trajectories(run.data, "train", env_id=run.env_id or None, limit=_limit(run.limit_demos),
+                                     shard=Distributed.from_environment().shard)
     if trajectories.actions is None:
         raise DataError("adapt: the dataset has no actions of one size; adaptation needs action-labelled "
                         "trajectories of one robot")

@@ -2,7 +2,9 @@
 hardware has it, a JSONL metrics log, a checkpoint every N steps, and ``resume`` that continues bit for bit.
 
 A model is anything with ``forward(batch) -> (loss, logs)``; the data comes from ``sample_batch(rng, batch_size)``,
-driven by a numpy generator whose state is checkpointed with the rest.
+driven by a numpy generator whose state is checkpointed with the rest. Under ``torchrun`` the loop is data-parallel
+(see ``distributed``); resuming with another process count continues the run (weights, optimizer, EMA, step) with a
+fresh data order, while a resume at the same count continues bit for bit.
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ import numpy as np
 import torch
 
 from adaworld_robot import checkpoints
+from adaworld_robot.distributed import Distributed
 
 
 class TrainingError(RuntimeError):
@@ -76,9 +79,12 @@ def learning_rate_at(step: int, config: TrainConfig) -> float:
 
 class Trainer:
     def __init__(self, run_dir: str, model: torch.nn.Module, sample_batch: Callable, config: TrainConfig,
-                 checkpoint_config: dict, parameter_groups: list[dict] | None = None):
+                 checkpoint_config: dict, parameter_groups: list[dict] | None = None,
+                 distributed: Distributed | None = None):
         self.run_dir, self.config, self.checkpoint_config = run_dir, config, checkpoint_config
-        self.device = resolve_device()
+        self.distributed = distributed or Distributed.from_environment()
+        self.distributed.init()
+        self.device = self.distributed.device() if self.distributed.enabled else resolve_device()
         self.autocast = resolve_precision(config.precision, self.device)
         if config.threads:
             torch.set_num_threads(config.threads)
@@ -89,18 +95,39 @@ class Trainer:
             group["base_scale"] = group["lr"] / config.learning_rate
         self.optimizer = torch.optim.AdamW(groups, lr=config.learning_rate, weight_decay=config.weight_decay)
         self.sample_batch = sample_batch
-        self.rng = np.random.default_rng(config.seed)
+        self.batch_per_rank = self.distributed.per_rank_batch(config.batch_size)
         self.step = 0
+        self._seed_streams(self.step)
+        # DDP broadcasts rank 0's weights and averages gradients; self.model stays the bare module for saving.
+        self.stepped = self.model
+        if self.distributed.enabled:
+            from torch.nn.parallel import DistributedDataParallel
+
+            self.stepped = DistributedDataParallel(self.model)
+
+    def _seed_streams(self, step: int) -> None:
+        """Data order and model noise: one process keeps the run seed's streams; each of N takes its own."""
+        d = self.distributed
+        if not d.enabled:
+            self.rng = np.random.default_rng(self.config.seed)
+            return
+        self.rng = np.random.default_rng([self.config.seed, d.rank, d.world_size, step])
+        torch.manual_seed(int(self.rng.integers(2**62)))
 
     # --- checkpoints ------------------------------------------------------------------------------------------------
     def _trainer_state(self) -> dict:
         return {"step": self.step, "optimizer": self.optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
-                "numpy_rng": self.rng.bit_generator.state,
+                "numpy_rng": self.rng.bit_generator.state, "world_size": self.distributed.world_size,
                 "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None}
 
-    def save(self) -> str:
-        return checkpoints.save(self.run_dir, self.step, self.checkpoint_config, self.ema.state_dict(),
-                                self.model.state_dict(), self._trainer_state())
+    def save(self) -> str | None:
+        """Rank 0 writes the checkpoint; the other ranks wait for it."""
+        path = None
+        if self.distributed.is_main:
+            path = checkpoints.save(self.run_dir, self.step, self.checkpoint_config, self.ema.state_dict(),
+                                    self.model.state_dict(), self._trainer_state())
+        self.distributed.barrier()
+        return path
 
     def restore(self) -> None:
         folder = checkpoints.latest(self.run_dir)
@@ -115,12 +142,17 @@ class Trainer:
         self.ema.load_state_dict(checkpoints.load_weights(folder, checkpoints.EMA))
         state = checkpoints.load_trainer_state(folder)
         self.optimizer.load_state_dict(state["optimizer"])
-        torch.set_rng_state(state["torch_rng"])
-        if state.get("cuda_rng") is not None and torch.cuda.is_available():
-            torch.cuda.set_rng_state_all(state["cuda_rng"])
-        self.rng.bit_generator.state = state["numpy_rng"]
         self.step = state["step"]
-        self._truncate_metrics()
+        if self.distributed.enabled:  # a stream per rank, from the step on (rank 0's saved one is not enough)
+            self._seed_streams(self.step)
+        else:
+            torch.set_rng_state(state["torch_rng"])
+            if state.get("cuda_rng") is not None and torch.cuda.is_available():
+                torch.cuda.set_rng_state_all(state["cuda_rng"])
+            self.rng.bit_generator.state = state["numpy_rng"]
+        if self.distributed.is_main:
+            self._truncate_metrics()
+        self.distributed.barrier()
 
     def _metrics_path(self) -> str:
         return os.path.join(self.run_dir, "metrics.jsonl")
@@ -151,28 +183,31 @@ class Trainer:
     def run(self) -> list[dict]:
         from tqdm import tqdm
 
-        cfg = self.config
+        cfg, main = self.config, self.distributed.is_main
         os.makedirs(self.run_dir, exist_ok=True)
         if cfg.resume:
             self.restore()
         elif checkpoints.completed_steps(self.run_dir):
             raise checkpoints.CheckpointError(f"out: {self.run_dir} already holds a run; pass --resume to continue it "
                                               "or choose another --out")
-        else:
+        elif main:
             with open(os.path.join(self.run_dir, "run_config.json"), "w") as f:
                 json.dump(self.checkpoint_config, f, indent=1)
         history: list[dict] = []
-        bar = tqdm(total=cfg.steps, initial=self.step, unit="step", disable=not cfg.progress, dynamic_ncols=True,
-                   mininterval=1.0)
+        bar = tqdm(total=cfg.steps, initial=self.step, unit="step", disable=not (cfg.progress and main),
+                   dynamic_ncols=True, mininterval=1.0)
         started, samples = time.perf_counter(), 0
         self.model.train()
         while self.step < cfg.steps:
             for group in self.optimizer.param_groups:
                 group["lr"] = learning_rate_at(self.step, cfg) * group["base_scale"]
-            batch = self._to_device(self.sample_batch(self.rng, cfg.batch_size))
+            batch = self._to_device(self.sample_batch(self.rng, self.batch_per_rank))
             with torch.autocast(self.device.type, dtype=self.autocast, enabled=self.autocast is not None):
-                loss, logs = self.model(batch)
-            if not torch.isfinite(loss):
+                loss, logs = self.stepped(batch)
+            finite = bool(torch.isfinite(loss))
+            if self.distributed.enabled:  # every rank stops together
+                finite = self.distributed.mean({"finite": float(finite)})["finite"] == 1.0
+            if not finite:
                 last = checkpoints.latest(self.run_dir)
                 raise TrainingError(f"loss is {loss.item()} at step {self.step}; stopped, the last good checkpoint "
                                     f"is {last or 'none (no checkpoint yet)'}")
@@ -185,12 +220,14 @@ class Trainer:
             samples += cfg.batch_size
             bar.update(1)
             if self.step % cfg.log_every == 0 or self.step == cfg.steps:
+                logs = self.distributed.mean(logs)  # the losses of the whole batch, on every rank
                 rate = samples / (time.perf_counter() - started)
                 record = {"step": self.step, **logs, "grad_norm": float(grad_norm),
                           "lr": self.optimizer.param_groups[-1]["lr"], "samples_per_s": rate}
                 history.append(record)
-                with open(self._metrics_path(), "a") as f:
-                    f.write(json.dumps({k: v for k, v in record.items() if k != "samples_per_s"}) + "\n")
+                if main:
+                    with open(self._metrics_path(), "a") as f:
+                        f.write(json.dumps({k: v for k, v in record.items() if k != "samples_per_s"}) + "\n")
                 bar.set_postfix(loss=f"{logs['loss']:.4f}", samples_s=f"{rate:.0f}")
             if self.step % cfg.checkpoint_every == 0 or self.step == cfg.steps:
                 self.save()
@@ -200,3 +237,9 @@ class Trainer:
 
 def train_config_record(config: TrainConfig) -> dict:
     return {k: v for k, v in asdict(config).items() if k not in ("resume", "progress", "threads")}
+
+
+if __name__ == "__main__":  # torchrun --nproc-per-node N -m adaworld_robot.train train-lam|train-wm|adapt ...
+    from adaworld_robot.cli import main as cli_main
+
+    raise SystemExit(cli_main())

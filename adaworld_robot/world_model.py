@@ -12,7 +12,14 @@ Deviations from the paper, each for speed on a 2-core CPU (measured in benchmark
   spatial blocks over 64 tokens; ``spatiotemporal`` keeps one token set per frame and interleaves causal temporal
   attention, at (K+1)× the tokens;
 - the condition (action, noise level, augmentation level, memory length) modulates every block through AdaLN instead
-  of SVD's timestep/CLIP-embedding concatenation.
+  of SVD's timestep/CLIP-embedding concatenation;
+- ``predict_change``: the denoised quantity is the next frame's change from the last history frame, not the frame
+  itself (the noise levels scaled to the change's spread, ``sigma_data`` 0.15: measured 0.14 over the pretraining
+  corpus and 0.18 over robosuite pushes, in [-1, 1] units, against 0.5-0.6 for whole frames). Most pixels do not
+  move between frames, and predicting whole frames, the adapted action-agnostic model of session 2 fell below
+  copying the last frame on held-out pushes (10-step PSNR 16.5 vs 18.3 dB);
+- the fixed position embedding at amplitude ``position_scale`` 0.02 instead of 1 (see ``lam``: at 1 it drowns the
+  patch contents).
 """
 from __future__ import annotations
 
@@ -39,8 +46,10 @@ class WorldModelConfig:
     memory: int = 4  # K: history frames the model sees
     action_dim: int = 32  # the latent action interface
     backbone: str = "stacked"
-    sigma_data: float = 0.5
-    train_log_sigma_mean: float = -0.4
+    predict_change: bool = True  # denoise the change from the last history frame (a deviation, see above)
+    position_scale: float = 0.02
+    sigma_data: float = 0.15  # the denoised target's spread: 0.15 for the change, ~0.5 for whole frames
+    train_log_sigma_mean: float = -1.6  # EDM/DIAMOND's -0.4 at sigma_data 0.5, shifted by ln(0.15 / 0.5)
     train_log_sigma_std: float = 1.2
     sigma_min: float = 2e-3
     sigma_max: float = 5.0
@@ -73,7 +82,8 @@ class Denoiser(nn.Module):
         self.config = c
         frames_per_token = c.memory + 1 if c.backbone == "stacked" else 1
         self.patch_embed = nn.Linear(frames_per_token * c.patch_dim, c.dim)
-        self.register_buffer("position", sinusoidal_position_embedding_2d(c.grid, c.dim), persistent=False)
+        self.register_buffer("position", c.position_scale * sinusoidal_position_embedding_2d(c.grid, c.dim),
+                             persistent=False)
         condition_dim = c.dim
         self.condition = nn.Sequential(nn.Linear(4 * c.dim, condition_dim), nn.SiLU(), nn.Linear(condition_dim, condition_dim))
         self.action_embed = nn.Linear(c.action_dim, c.dim)
@@ -145,6 +155,8 @@ class WorldModel(nn.Module):
         frames = to_unit_range(batch["frames"]) * 2 - 1
         b = frames.shape[0]
         history, target = frames[:, :-1], frames[:, -1]
+        if c.predict_change:
+            target = target - history[:, -1]
         device = frames.device
         lengths = torch.randint(1, c.memory + 1, (b,), device=device)
         slots = torch.arange(c.memory, device=device)[None]
@@ -174,6 +186,8 @@ class WorldModel(nn.Module):
         for sigma, next_sigma in zip(sigmas[:-1], sigmas[1:]):
             x0 = self.denoise(x, sigma.expand(b), memory, augmentation, lengths, action)
             x = x0 + (x - x0) * (next_sigma / sigma)  # Euler step of the probability-flow ODE
+        if c.predict_change:
+            x = x + history[:, -1]
         return x.clamp(-1, 1)
 
     @torch.no_grad()

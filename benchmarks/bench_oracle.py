@@ -2,7 +2,7 @@
 results file, then per task the time of one planning call (the target: ≤ 10 s for 200 × 10 on 2 cores), of one
 episode, the projected time of the full protocol (all instances, 4 seeds), and the success rate.
 
-    .venv/bin/python benchmarks/bench_oracle.py [--tasks RobosuitePush-v1 RoboDesk-PushRed-v0] [--instances 2]
+    .venv/bin/python benchmarks/bench_oracle.py [--tasks RobosuitePush-v1 RoboDesk-PushRed-v1] [--instances 2]
         [--workers 2] [--cost pixel_sse]
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ from vp2_eval.suites import task_file
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", nargs="+", default=["RobosuitePush-v1", "RoboDesk-PushRed-v0"])
+    parser.add_argument("--tasks", nargs="+", default=["RobosuitePush-v1", "RoboDesk-PushRed-v1"])
     parser.add_argument("--instances", type=int, default=2, help="first N instances per task")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--workers", type=int, default=2)

@@ -6,20 +6,19 @@ content whatever the worker count, and a resumed run continues exactly where the
 from __future__ import annotations
 
 import json
-import multiprocessing
-from collections import OrderedDict
 import os
 import shutil
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
+from functools import partial
 
 import numpy as np
 
 from data_gen import dataset
 from data_gen.policies import NoiseConfig
+from sim_envs import parallel
 from sim_envs.base import SimulationUnstableError
 
 RUN_FILE = "run.json"
@@ -41,7 +40,11 @@ class CollectConfig:
     noise: float = field(default=0.0, metadata={"help": "std of the Gaussian action noise, in action units"})
     noise_beta: float = field(default=0.5, metadata={"help": "time correlation of the noise (0: independent)"})
     seed: int = field(default=0, metadata={"help": "run seed; every episode's seeds derive from it"})
-    workers: int = field(default=2, metadata={"help": "worker processes (spawned; 1 collects in this process)"})
+    workers: int = field(default=2, metadata={
+        "help": "worker processes (spawned; 1 collects in this process); with --backend ray and no --address, the "
+                "CPUs of the Ray instance started here"})
+    backend: str = field(default="local", metadata={"help": "local (a spawn pool) or ray (Ray tasks)"})
+    address: str = field(default="", metadata={"help": "Ray cluster to join (auto: this machine's); default: start one"})
     max_attempts: int = field(default=50, metadata={
         "help": "tries per episode slot before giving up when the policy rejects its trajectories"})
     out: str = field(default="data/trajectories.hdf5", metadata={"help": "output HDF5 file"})
@@ -84,6 +87,7 @@ def validate(config: CollectConfig) -> None:
     for env_id, policy in sources:
         sim_envs.registry.check_env_id(env_id)
         make_policy(policy, env_id, NoiseConfig(config.noise, config.noise_beta))
+    parallel.check_backend(config.backend)
     for name in ("episodes", "steps", "workers", "max_attempts"):
         if getattr(config, name) <= 0:
             raise ValueError(f"{name} must be > 0, got {getattr(config, name)}")
@@ -153,21 +157,16 @@ def collect_episode(config: CollectConfig, index: int) -> dataset.Episode:
                        f"(last reset seed {reset_seed})")
 
 
-def _collect_and_write(config: CollectConfig, parts_dir: str, index: int) -> tuple[int, int]:
+def _collect_reporting_failure(config: CollectConfig, index: int) -> dataset.Episode | CollectError:
+    """The episode, or the error that names its slot and seed (returned, so the other episodes carry on)."""
     try:
-        episode = collect_episode(config, index)
-    except CollectError:
-        raise
-    except Exception as error:  # report the slot and its seed; the other episodes carry on
+        return collect_episode(config, index)
+    except CollectError as error:
+        return error
+    except Exception as error:
         reset_seed, _ = episode_seeds(config.seed, index, 0)
-        raise CollectError(f"episode {index} (first reset seed {reset_seed}) failed: "
-                           f"{error.__class__.__name__}: {error}") from None
-    dataset.write_shard(parts_dir, episode)
-    return index, episode.attempts
-
-
-def _worker_init() -> None:
-    import sim_envs  # noqa: F401  (GL backend before mujoco, in every spawned worker)
+        return CollectError(f"episode {index} (first reset seed {reset_seed}) failed: "
+                            f"{error.__class__.__name__}: {error}")
 
 
 # --- the run -----------------------------------------------------------------------------------------------------
@@ -272,39 +271,26 @@ def collect(config: CollectConfig, command_line: str | None = None) -> str:
 
 
 def _run_episodes(config: CollectConfig, parts_dir: str, todo: list[int], already_done: int) -> list[str]:
+    """Workers collect, this process writes each finished episode's shard (so Ray workers on other machines need
+    no shared disk)."""
     from tqdm import tqdm
 
     bar = tqdm(total=config.episodes, initial=already_done, unit="ep", desc="collecting", disable=not config.progress,
                dynamic_ncols=True, smoothing=0.05, mininterval=1.0)
     failures: list[str] = []
+    results = parallel.imap_unordered(partial(_collect_reporting_failure, config), todo, config.backend,
+                                      config.workers, config.address)
     try:
-        if config.workers == 1:
-            _worker_init()
-            for index in todo:
-                try:
-                    _collect_and_write(config, parts_dir, index)
-                except CollectError as error:
-                    failures.append(str(error))
-                bar.update(1)
-            return failures
-        context = multiprocessing.get_context("spawn")  # a process that rendered must never fork
-        pool = ProcessPoolExecutor(config.workers, mp_context=context, initializer=_worker_init)
-        try:
-            pending = {pool.submit(_collect_and_write, config, parts_dir, i): i for i in todo}
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    index = pending.pop(future)
-                    try:
-                        future.result()
-                    except CollectError as error:
-                        failures.append(str(error))
-                    except BrokenProcessPool:
-                        reset_seed, _ = episode_seeds(config.seed, index, 0)
-                        failures.append(f"episode {index} (first reset seed {reset_seed}): its worker process died")
-                    bar.update(1)
-        finally:  # on Ctrl-C too: drop queued episodes instead of waiting for them; finished shards are kept
-            pool.shutdown(wait=True, cancel_futures=True)
+        for index, episode in results:
+            if isinstance(episode, CollectError):  # the slot stays missing; the others carry on
+                failures.append(str(episode))
+            elif isinstance(episode, parallel.WorkerDied):
+                reset_seed, _ = episode_seeds(config.seed, index, 0)
+                failures.append(f"episode {index} (first reset seed {reset_seed}): {episode.reason}")
+            else:
+                dataset.write_shard(parts_dir, episode)
+            bar.update(1)
     finally:
+        results.close()
         bar.close()
     return failures

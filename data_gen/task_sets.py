@@ -1,11 +1,11 @@
 """Benchmark task sets: fixed instances (env id, seed, initial state, goal state, goal image) in one file per env.
 
 An instance is made by resetting the env with its seed and running the noise-free scripted policy for one episode
-(15 steps; longer for the two slowest RoboDesk tasks, see GOAL_SEARCH_STEPS): the final state of an accepted push, or
+(15 steps; longer for the slide, the slowest RoboDesk task, see GOAL_SEARCH_STEPS): the final state of an accepted push, or
 the first solved state of a success-defined task, is the goal, so every goal is reachable, and the goal image is
-rendered from it. The drawer, which no script opens, gets a constructed goal (see CONSTRUCTED_GOALS). Everything derives from the suite seed, the env id and the instance index, so the same command writes the
-same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a file whose
-version or env no longer matches.
+rendered from it. Everything derives from the suite seed, the env id and the instance index, so the same command
+writes the same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a
+file whose version or env no longer matches.
 """
 from __future__ import annotations
 
@@ -19,10 +19,10 @@ import numpy as np
 from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 
 TASK_SET_FORMAT = "adaworld-robot/task-set"
-TASK_SET_VERSION = 2  # 2: RobosuitePush-v1, the slide and upright-block scripts of session 2
+TASK_SET_VERSION = 3  # 3: RoboDesk-*-v1 (limit-aware IK) and scripted drawer goals; 2: RobosuitePush-v1
 
 ROBOSUITE = ("vp2/RobosuitePush-v1",)
-ROBODESK = tuple(f"vp2/RoboDesk-{name}-v0" for name in (
+ROBODESK = tuple(f"vp2/RoboDesk-{name}-v1" for name in (
     "PushRed", "PushGreen", "PushBlue", "OpenSlide", "OpenDrawer", "UprightBlockOffTable", "FlatBlockOffTable"))
 METAWORLD = tuple(f"vp2/MetaWorld-{name}-v0" for name in (
     "Push", "PushWall", "ButtonPress", "ButtonPressTopdown", "ButtonPressWall"))
@@ -73,22 +73,7 @@ def instance_seed(suite_seed: int, env_id: str, index: int, attempt: int) -> int
 
 # Tasks whose scripts need longer than an episode to reach success (the slide's friction slows the hand to ~4 cm
 # per step): their goals are searched over this many steps.
-GOAL_SEARCH_STEPS = {"vp2/RoboDesk-OpenSlide-v0": 2 * EPISODE_STEPS}
-# Tasks no script solves (pulling the drawer folds the elbow onto its joint limit; the pose that opens it needs the
-# elbow out to the side, which a position-only controller never reaches): the goal is the initial state with the
-# task's joint set to a solved value, a physically valid configuration the planner must reach.
-CONSTRUCTED_GOALS = {"vp2/RoboDesk-OpenDrawer-v0": ("drawer_joint", -0.25)}
-
-
-def constructed_goal(env, joint: str, value: float) -> np.ndarray:
-    """The current state with one joint's position replaced (the physics state leads the state vector)."""
-    unwrapped = env.unwrapped
-    state = unwrapped.get_state()
-    state[1 + unwrapped.model.joint(joint).qposadr[0]] = value  # [time, qpos, ...]
-    unwrapped.set_state(state)
-    if not unwrapped.success():
-        raise TaskSetError(f"setting {joint} to {value} does not solve {env.spec.id if env.spec else 'the task'}")
-    return unwrapped.get_state()
+GOAL_SEARCH_STEPS = {"vp2/RoboDesk-OpenSlide-v1": 2 * EPISODE_STEPS}
 
 
 def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_attempts: int) -> TaskInstance:
@@ -101,9 +86,6 @@ def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_att
         observation, _ = env.reset(seed=seed)
         policy.reset(env, np.random.default_rng(seed), index)
         initial = unwrapped.get_state()
-        if env_id in CONSTRUCTED_GOALS:
-            goal = constructed_goal(env, *CONSTRUCTED_GOALS[env_id])
-            return TaskInstance(env_id, index, seed, initial, goal, env.render())
         goal = None
         try:
             for _ in range(GOAL_SEARCH_STEPS.get(env_id, EPISODE_STEPS)):

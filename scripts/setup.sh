@@ -21,7 +21,7 @@ if [ ! -f "$STAMP" ]; then
   "$VENV/bin/pip" install -q --upgrade pip
   # torch first and pinned: the CPU wheel; an unpinned torch pulled in by a dependency would be a multi-GB CUDA build.
   "$VENV/bin/pip" install -q "torch==2.13.0"
-  "$VENV/bin/pip" install -q -e ".[test]"
+  "$VENV/bin/pip" install -q -e ".[test,ray]"  # the test suite checks the Ray backend too
   # RoboDesk's MJCF assets only: its own code needs the old `gym`, which the project does not use.
   "$VENV/bin/pip" install -q --no-deps "robodesk==1.0.0"
   # robosuite pulls GUI opencv-python; the headless build must own the cv2 package on a machine without a display.

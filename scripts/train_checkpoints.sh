@@ -21,7 +21,7 @@ train() {  # train RUN_DIR COMMAND ARGS...: resumed when RUN_DIR holds a checkpo
 }
 ROBODESK_ENVS=""
 for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
-  ROBODESK_ENVS="$ROBODESK_ENVS --env vp2/RoboDesk-$task-v0"
+  ROBODESK_ENVS="$ROBODESK_ENVS --env vp2/RoboDesk-$task-v1"
 done
 
 # 1. data: the action-free pretraining corpus (no benchmark env in it), then the benchmark robots' own trajectories
@@ -48,8 +48,8 @@ train runs/agnostic_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_a
 
 # 4. the RoboDesk success classifiers of the protocol's planning cost (tasks/classifiers/)
 for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
-  [ -f "tasks/classifiers/RoboDesk-$task-v0.safetensors" ] || \
-    "$BIN/vp2-eval" train-classifier --task "vp2/RoboDesk-$task-v0" --data $ROBODESK_DATA
+  [ -f "tasks/classifiers/RoboDesk-$task-v1.safetensors" ] || \
+    "$BIN/vp2-eval" train-classifier --task "vp2/RoboDesk-$task-v1" --data $ROBODESK_DATA
 done
 
 # 5. what is committed under checkpoints/: each run's last config.json and EMA weights, laid out for vp2-eval

@@ -111,9 +111,12 @@ class VP2Env(gym.Env):
         data = getattr(self, "data", None)
         if data is None:
             return
-        warning = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-        if warning.number:
-            warning.number = 0
+        # MuJoCo resets the state on a bad position, velocity or acceleration alike.
+        bad = [data.warning[w] for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                         mujoco.mjtWarning.mjWARN_BADQACC)]
+        if any(warning.number for warning in bad):
+            for warning in bad:
+                warning.number = 0
             name = self.spec.id if self.spec else type(self).__name__
             raise SimulationUnstableError(f"{name}: the simulation went unstable at step {self._steps + 1} "
                                           "(MuJoCo reset it); discard this episode")
@@ -180,7 +183,7 @@ def set_physics_state(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndar
     mj_forward rewrites the solver warm start (to 1e-12), so the state is written again after it: the next step
     then starts from exactly the saved warm start and repeats the original trajectory bit for bit.
     """
-    state = np.ascontiguousarray(state, dtype=np.float64)
+    state = np.array(state, dtype=np.float64)  # a writable copy: mj_setState refuses read-only arrays (Ray's)
     mujoco.mj_setState(model, data, state, PHYSICS_STATE)
     mujoco.mj_forward(model, data)
     mujoco.mj_setState(model, data, state, PHYSICS_STATE)

@@ -23,7 +23,7 @@ METAWORLD_TASKS = {
 # id -> (entry point, kwargs)
 _SPECS: dict[str, tuple[str, dict]] = {"vp2/RobosuitePush-v1": ("sim_envs.robosuite_push:RobosuitePushEnv", {})}
 _SPECS.update(
-    {f"vp2/RoboDesk-{name}-v0": ("sim_envs.robodesk:RoboDeskEnv", {"task": task}) for name, task in ROBODESK_TASKS.items()}
+    {f"vp2/RoboDesk-{name}-v1": ("sim_envs.robodesk:RoboDeskEnv", {"task": task}) for name, task in ROBODESK_TASKS.items()}
 )
 _SPECS.update(
     {f"vp2/MetaWorld-{name}-v0": ("sim_envs.metaworld_tasks:MetaWorldEnv", {"task": task})

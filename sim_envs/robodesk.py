@@ -1,5 +1,6 @@
-"""``vp2/RoboDesk-*-v0``: the seven RoboDesk tasks of VP² (Franka Panda at a desk with a slide, a drawer, three buttons
-and three blocks), on the ``robodesk`` package's ``desk.xml`` driven by plain mujoco.
+"""``vp2/RoboDesk-*-v1``: the seven RoboDesk tasks of VP² (Franka Panda at a desk with a slide, a drawer, three buttons
+and three blocks), on the ``robodesk`` package's ``desk.xml`` driven by plain mujoco. v1 (from v0): the arm's IK
+respects joint limits (see ``robodesk_scene``), which lets a script open the drawer.
 
 Dynamics, chosen for speed; the end effector still moves as far, and the same way, per action as the original's:
 - the original: 50 control updates per action (dm_control IK to a target 1 cm × action[:3] from the hand, then 10

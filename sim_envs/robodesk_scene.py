@@ -16,7 +16,13 @@ Changes to the model, all for speed (``robodesk`` holds the timestep and control
 The controller is the original's action conversion with its inverse kinematics replaced: dm_control solved the
 end-effector target to 1e-14 with up to 100 Gauss-Newton iterations every 20 ms; for a 1 cm target one damped
 least-squares step from the current joints gives the same joints to second order (run at the original's 2 ms and
-20 ms, it moves the hand within 0.1 mm of where the original's does per action).
+20 ms, it moves the hand within 0.1 mm of where the original's does per action). Unlike the original's, the step
+respects the arm's joint limits (RoboDesk-*-v1): the original's IK ignored them, so with the elbow folded onto its
+limit, as pulling the drawer towards the robot leaves it, the other joints took their share of a step the elbow could
+not, and the hand rose instead of following the action (28 cm over two pulls; no script could open the drawer).
+Joints at a limit that the step would push further are held out of it and the step solved without them, and within
+a margin of a limit a pull back from it is added in the Jacobian's null space, which leaves the hand's motion as it
+was (the calibration below is unchanged).
 """
 from __future__ import annotations
 
@@ -110,11 +116,16 @@ class ArmControllerConfig:
     end_effector_step_m: float = 0.01  # target offset per control update at |action| = 1 (the original's scale)
     wrist_step: float = 0.02  # the wrist target moves by this share of its range per control update
     ik_damping: float = 1e-3  # damped least squares: keeps the step bounded near singular arm poses
+    # Joint limits (the original's IK ignored them: with the elbow folded against its limit, a target towards the
+    # robot moved the other joints by their share of a step the elbow could not take, and the hand rose instead):
+    limit_margin: float = 0.15  # rad: within this of a limit the null space pulls the joint back ...
+    limit_gain: float = 0.05  # ... by up to this many rad per control update, without moving the hand
+    limit_lock_tolerance: float = 0.01  # rad: a joint this close to a limit, stepping further, is held out of the step
 
 
 class ArmController:
     """The original's ``_convert_action``: an end-effector target 1 cm × action[:3] from where the hand is now,
-    the wrist nudged by action[3], the fingers set absolutely by action[4]."""
+    the wrist nudged by action[3], the fingers set absolutely by action[4]; the IK step respects joint limits."""
 
     def __init__(self, scene: DeskScene, config: ArmControllerConfig):
         self.scene, self.config = scene, config
@@ -124,7 +135,33 @@ class ArmController:
         ik_joints = model.dof_jntid[scene.ik_dofs]
         if not (model.jnt_qposadr[ik_joints] == np.arange(6)).all() or not (scene.ik_dofs == np.arange(6)).all():
             raise ValueError("the arm's IK joints must come first in qpos and qvel, as in desk.xml")
-        self._solution = np.zeros(3)
+        self._joint_low, self._joint_high = model.jnt_range[ik_joints].T.copy()
+
+    def _limit_pull(self, q: np.ndarray) -> np.ndarray:
+        """Joint velocities away from nearby limits: zero outside the margin, growing linearly to the gain at it."""
+        cfg = self.config
+        low_depth = np.clip((self._joint_low + cfg.limit_margin - q) / cfg.limit_margin, 0.0, 1.0)
+        high_depth = np.clip((q - (self._joint_high - cfg.limit_margin)) / cfg.limit_margin, 0.0, 1.0)
+        return cfg.limit_gain * (low_depth - high_depth)
+
+    def _ik_step(self, jac: np.ndarray, offset: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Damped least-squares joint step for ``offset`` plus the limit pull projected into the null space; joints
+        at a limit that the step would push further are held still and the step is solved again without them."""
+        cfg = self.config
+        free = np.ones(jac.shape[1], dtype=bool)
+        for _ in range(2):
+            jac_free = jac * free
+            normal = jac_free @ jac_free.T
+            normal.flat[::4] += cfg.ik_damping**2
+            pinv = jac_free.T @ np.linalg.inv(normal)  # (6, 3)
+            pull = self._limit_pull(q) * free
+            step = pinv @ offset + pull - pinv @ (jac_free @ pull)
+            blocked = free & (((q <= self._joint_low + cfg.limit_lock_tolerance) & (step < 0))
+                              | ((q >= self._joint_high - cfg.limit_lock_tolerance) & (step > 0)))
+            if not blocked.any():
+                break
+            free &= ~blocked
+        return step
 
     def joint_targets(self, data: mujoco.MjData, action: np.ndarray) -> np.ndarray:
         """Position-actuator targets for the 9 robot joints; needs kinematics up to date with ``data.qpos``."""
@@ -132,12 +169,7 @@ class ArmController:
         targets = data.qpos[:NUM_ROBOT_JOINTS].copy()
         mujoco.mj_jacSite(self.scene.model, data, self._jac_pos, None, self.scene.end_effector_site)
         jac = self._jac_pos[:, :6]  # (3, 6): the end effector's linear velocity per IK joint velocity
-        # Minimum-norm joint step for the target offset: jacᵀ (jac jacᵀ + λ²I)⁻¹ offset.
-        normal = jac @ jac.T
-        normal.flat[::4] += cfg.ik_damping**2
-        mujoco.mju_cholFactor(normal, 0.0)
-        mujoco.mju_cholSolve(self._solution, normal, cfg.end_effector_step_m * action[:3])
-        targets[:6] += jac.T @ self._solution
+        targets[:6] += self._ik_step(jac, cfg.end_effector_step_m * action[:3], targets[:6])
         # The wrist: action[3] mapped from [-1, 1] onto its control range, a share of that added to where it is.
         wrist_delta = (action[3] + 1.0) * (high[6] - low[6]) / 2.0 + low[6]
         targets[6] = min(max(targets[6] + cfg.wrist_step * wrist_delta, low[6]), high[6])

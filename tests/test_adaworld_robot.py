@@ -59,6 +59,26 @@ def test_lam_shapes_and_a_gradient_step():
     assert set(model.controllability(pair)) == {"psnr_db", "psnr_other_latent_db", "delta_psnr_db"}
 
 
+def test_the_lam_learns_a_latent_that_controls_its_decoder(video):
+    """On the square video the inferred latent must carry the move: ΔPSNR clearly above 0 after 200 tiny steps (the
+    paper's encoder without the frame-difference input and position scaling stayed at 0.00 dB after 400 steps of a
+    larger model)."""
+    with h5py.File(video) as f:
+        frames = np.stack([f[f"data/demo_{d}/obs/image"][:] for d in range(12)])
+    torch.manual_seed(0)
+    model = LatentActionModel(LAMConfig(dim=32, heads=2, encoder_blocks=1, decoder_blocks=1))
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        d, t = rng.integers(0, 10, 16), rng.integers(0, 12, 16)
+        loss, _ = model({"frames": torch.as_tensor(np.stack([frames[d, t], frames[d, t + 1]], 1))})
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    held_out = torch.as_tensor(np.stack([frames[10:, :-1], frames[10:, 1:]], 2).reshape(-1, 2, 64, 64, 3))
+    assert model.eval().controllability(held_out)["delta_psnr_db"] > 0.2
+
+
 def test_the_kl_term_follows_beta():
     pair = torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)
     losses = []

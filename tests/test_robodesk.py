@@ -131,3 +131,20 @@ def test_reset_is_seeded_by_np_random_only(envs):
     second = env.reset(seed=7)[0]["state"]
     np.testing.assert_array_equal(first, second)
     assert not np.array_equal(first, env.reset(seed=8)[0]["state"])
+
+
+def test_hand_follows_the_action_with_the_elbow_at_its_limit(envs):
+    """With the elbow folded onto its joint limit (as pulling the drawer leaves it), a pull towards the robot must
+    still move the hand along -y and keep its height (the limit-blind IK lifted it by 28 cm in these two steps)."""
+    env = envs["open_drawer"]
+    env.reset(seed=3)
+    elbow_low = env.model.joint("panda0_joint4").range[0]
+    _set_joint(env, "panda0_joint4", elbow_low + 0.005)
+    env.data.ctrl[:7] = env.data.qpos[:7]
+    start = env.end_effector_position().copy()
+    for _ in range(2):
+        env.step(np.array([0.0, -1.0, 0.0, 0.0, -1.0], dtype=np.float32))
+    moved = env.end_effector_position() - start
+    assert moved[1] < -0.08, f"the hand moved only {moved[1]:.3f} m along -y"
+    assert abs(moved[2]) < 0.06, f"the hand's height changed by {moved[2]:.3f} m"  # limit-blind: +0.28
+    assert env.data.qpos[env.scene.qpos_address("panda0_joint4")] >= elbow_low - 1e-3

@@ -16,13 +16,13 @@ from sim_envs.base import EPISODE_STEPS
 
 # env id -> (reset seed, the step by which the noise-free script has solved the task on it)
 SOLVED_SEEDS = {
-    "vp2/RoboDesk-PushRed-v0": (647870872, 8),
-    "vp2/RoboDesk-PushGreen-v0": (2403061253, 5),
-    "vp2/RoboDesk-PushBlue-v0": (385440657, 4),
-    "vp2/RoboDesk-OpenSlide-v0": (2357525398, 16),  # the slide's friction: longer than an episode
-    "vp2/RoboDesk-OpenDrawer-v0": (1617625566, 12),
-    "vp2/RoboDesk-UprightBlockOffTable-v0": (2699822010, 11),
-    "vp2/RoboDesk-FlatBlockOffTable-v0": (2404236361, 11),
+    "vp2/RoboDesk-PushRed-v1": (4186630518, 7),
+    "vp2/RoboDesk-PushGreen-v1": (1824478994, 9),
+    "vp2/RoboDesk-PushBlue-v1": (2215872331, 4),
+    "vp2/RoboDesk-OpenSlide-v1": (2715538967, 23),  # the slide's friction: longer than an episode
+    "vp2/RoboDesk-OpenDrawer-v1": (1238339811, 8),
+    "vp2/RoboDesk-UprightBlockOffTable-v1": (1143606677, 14),
+    "vp2/RoboDesk-FlatBlockOffTable-v1": (2616194026, 10),
 }
 
 
@@ -54,12 +54,12 @@ def test_noise_free_script_solves_its_task_on_a_known_seed(env_id):
 
 
 def test_data_gen_tasks_builds_robodesk_instances(tmp_path):
-    argv = ["tasks", "--suite", "robodesk", "--env", "vp2/RoboDesk-PushRed-v0", "--instances", "2",
+    argv = ["tasks", "--suite", "robodesk", "--env", "vp2/RoboDesk-PushRed-v1", "--instances", "2",
             "--no-progress", "--out", str(tmp_path)]
     assert data_gen_main(argv) == 0
-    instances = load_task_file(str(tmp_path / "RoboDesk-PushRed-v0.hdf5"))
+    instances = load_task_file(str(tmp_path / "RoboDesk-PushRed-v1.hdf5"))
     assert len(instances) == 2
-    env = sim_envs.make("vp2/RoboDesk-PushRed-v0")
+    env = sim_envs.make("vp2/RoboDesk-PushRed-v1")
     for instance in instances:
         env.reset(seed=instance.seed)
         assert not env.unwrapped.success()

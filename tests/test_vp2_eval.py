@@ -1,10 +1,13 @@
 """vp2-eval: the runner's records and resume, the tables' arithmetic and refusals, the plug-ins and bad input."""
+import dataclasses
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+
+import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
 
 import numpy as np
 import pytest
@@ -14,7 +17,7 @@ from vp2_eval.runner import RunConfig, run
 from vp2_eval.tables import TableConfig, build_table, write_table
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PUSH_RED = "vp2/RoboDesk-PushRed-v0"
+PUSH_RED = "vp2/RoboDesk-PushRed-v1"
 
 
 def record(model, task, instance, seed, success, version=2):
@@ -138,7 +141,7 @@ def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
                             samples=4, cost="pixel_sse", out=str(tmp_path / "r.jsonl"), progress=False,
                             gif=str(tmp_path / "gifs")))
     assert written[0]["model"] == "copy_last_frame:CopyLastFrame" and written[0]["planning_call_seconds"] > 0
-    assert os.listdir(tmp_path / "gifs") == ["RoboDesk-PushRed-v0_i000_s1.gif"]
+    assert os.listdir(tmp_path / "gifs") == ["RoboDesk-PushRed-v1_i000_s1.gif"]
 
 
 @pytest.mark.parametrize("overrides, message", [
@@ -215,17 +218,29 @@ def test_the_protocol_cost_without_a_trained_classifier_says_how_to_train_one(tm
     import shutil
 
     (tmp_path / "tasks").mkdir()  # the shipped task file, no classifiers/ beside it
-    shutil.copy(os.path.join(ROOT, "tasks", "RoboDesk-PushRed-v0.hdf5"), tmp_path / "tasks")
-    with pytest.raises(ValueError, match="no success classifier for vp2/RoboDesk-PushRed-v0 .* vp2-eval train-classifier"):
+    shutil.copy(os.path.join(ROOT, "tasks", "RoboDesk-PushRed-v1.hdf5"), tmp_path / "tasks")
+    with pytest.raises(ValueError, match="no success classifier for vp2/RoboDesk-PushRed-v1 .* vp2-eval train-classifier"):
         run(RunConfig(model="simulator", suite=(PUSH_RED,), seeds=(1,), workers=1, tasks_dir=str(tmp_path / "tasks"),
                       out=str(tmp_path / "r.jsonl"), progress=False))
 
 
 def test_an_episode_whose_simulation_diverges_ends_there_and_is_recorded(tmp_path):
-    # A regression fixture found by the random run: uniform actions drive the PushBlue IK unstable at step 6.
-    written = run(RunConfig(model="random", suite=("vp2/RoboDesk-PushBlue-v0",), instances=(24,), seeds=(4,),
+    """An initial state no integrator survives (the ball thrown at 1e12 m/s): MuJoCo resets the diverged state at the
+    first step, and the episode ends there, recorded unsolved with the step, instead of going on from MuJoCo's reset."""
+    from data_gen.task_sets import load_task_file, write_task_file
+
+    task = "vp2/RoboDesk-PushBlue-v1"
+    instance = load_task_file(os.path.join(ROOT, "tasks", "RoboDesk-PushBlue-v1.hdf5"))[0]
+    env = sim_envs.make(task).unwrapped
+    thrown = instance.initial_state.copy()
+    thrown[1 + env.model.nq + env.model.joint("ball").dofadr[0]] = 1e12  # [time, qpos, qvel, ...]
+    env.close()
+    (tmp_path / "tasks").mkdir()
+    write_task_file(str(tmp_path / "tasks" / "RoboDesk-PushBlue-v1.hdf5"), task,
+                    [dataclasses.replace(instance, initial_state=thrown)], suite_seed=0)
+    written = run(RunConfig(model="random", suite=(task,), seeds=(1,), tasks_dir=str(tmp_path / "tasks"),
                             out=str(tmp_path / "r.jsonl"), progress=False))
-    assert written[0]["unstable_step"] == 6 and written[0]["success"] is False
+    assert written[0]["unstable_step"] == 0 and written[0]["success"] is False
 
 
 ORACLE_INSTANCE = 0

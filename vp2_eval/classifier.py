@@ -57,7 +57,7 @@ class SuccessClassifier(nn.Module):
 class TrainClassifierConfig:
     """Train a RoboDesk task's success classifier from data-gen data, labelled by simulator success."""
 
-    task: str = field(default="vp2/RoboDesk-PushRed-v0", metadata={"help": "RoboDesk task id"})
+    task: str = field(default="vp2/RoboDesk-PushRed-v1", metadata={"help": "RoboDesk task id"})
     data: tuple[str, ...] = field(default=("data/robodesk.hdf5",), metadata={
         "help": "data-gen datasets holding episodes of the task"})
     steps: int = field(default=1500, metadata={"help": "optimiser steps"})

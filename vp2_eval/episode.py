@@ -61,7 +61,13 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
     env.reset(seed=instance.seed)
     env.set_state(instance.initial_state)
     zero = np.zeros(env.action_space.shape, np.float32)
-    frames = [env.step(zero)[0]["image"]]  # the reset's zero action: the first recorded state
+    _, initial_score = judge(env, instance)
+    try:
+        frames = [env.step(zero)[0]["image"]]  # the reset's zero action: the first recorded state
+    except SimulationUnstableError:  # the initial state itself diverges: nothing of the episode was played
+        result = EpisodeResult(False, initial_score, initial_score)
+        result.unstable_step = 0
+        return result
     success, score = judge(env, instance)
     best = score
     result = EpisodeResult(success, score, best)

@@ -40,7 +40,13 @@ class RunConfig:
                                                      "for open_slide and open_drawer)"})
     cost: str = field(default="protocol", metadata={
         "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
-    workers: int = field(default=2, metadata={"help": "simulator worker processes (oracle) or torch threads"})
+    workers: int = field(default=2, metadata={
+        "help": "simulator worker processes (oracle) or torch threads; with --backend ray and no --address, the CPUs "
+                "of the Ray instance started here"})
+    backend: str = field(default="local", metadata={
+        "help": "local (episodes one after another here) or ray (one Ray task per episode, each simulating in its "
+                "own process)"})
+    address: str = field(default="", metadata={"help": "Ray cluster to join (auto: this machine's); default: start one"})
     sampling_steps: int = field(default=0, metadata={"help": "world-model denoising steps (0: the checkpoint's)"})
     tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
     out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
@@ -80,6 +86,9 @@ def validate(config: RunConfig) -> list[str]:
         raise ValueError(f"unknown cost {config.cost!r}; valid choices: {', '.join(COSTS)}")
     if not config.seeds:
         raise ValueError("seeds: give at least one seed")
+    from sim_envs import parallel
+
+    parallel.check_backend(config.backend)
     for name in ("samples", "workers", "first_instances", "sampling_steps"):
         if getattr(config, name) < 0:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
@@ -173,15 +182,91 @@ def write_episode_gif(path: str, result, goal_image: np.ndarray) -> None:
                                                       format="GIF", duration=0.4, loop=0))
 
 
+class TaskContexts:
+    """The env and TaskModel of the task now running, in this process (the driver, or one Ray worker)."""
+
+    def __init__(self, config: RunConfig, existing: list[dict] | None = None):
+        self.config, self.existing = config, existing or []  # records already in the results file, checked
+        self.task, self.env, self.model = None, None, None  # against each task's config hash before it runs
+
+    def get(self, task: str):
+        if task != self.task:
+            import sim_envs
+
+            self.close()
+            self.env = sim_envs.make(task).unwrapped
+            self.model = TaskModel(self.config, task, self.env.action_space.shape[0])
+            self.task = task
+            check_same_config(self.existing, task, self.model.config_hash, self.config.out)
+        return self.env, self.model
+
+    def close(self) -> None:
+        if self.model is not None:
+            self.model.close()
+            self.env.close()
+        self.task, self.env, self.model = None, None, None
+
+
+def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
+    """One episode of (task, instance, seed): its JSON record and the episode's frames."""
+    from importlib.metadata import version
+
+    from data_gen.task_sets import TASK_SET_VERSION
+    from vp2_eval.episode import run_episode
+
+    task, instance, seed = item
+    env, task_model = contexts.get(task)
+    config = contexts.config
+    rng = episode_rng(task, instance.index, seed)
+    start = time.perf_counter()
+    result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync)
+    seconds = time.perf_counter() - start
+    record = {
+        "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
+        "success": bool(result.success), "final_score": result.final_score, "best_score": result.best_score,
+        "episode_seconds": round(seconds, 3), "unstable_step": result.unstable_step,
+        "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
+        "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
+        if result.planning_seconds else 0.0,
+        "model_seconds": round(task_model.timed.seconds, 3) if task_model.model is not None else 0.0,
+        "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
+        "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
+        "samples": task_model.planner_config.samples if task_model.model else 0,
+        "cost": task_model.cost_name if task_model.model else "none",
+        "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed, "package_version": version("adaworld-robot"),
+    }
+    return record, result
+
+
+_RAY_WORKER_CONTEXTS: dict[str, TaskContexts] = {}  # per Ray worker process: its cached env and model, per run
+
+
+def _run_in_ray_worker(config: RunConfig, item) -> tuple[dict, object]:
+    key = stable_hash(asdict(config))
+    if key not in _RAY_WORKER_CONTEXTS:
+        for old in _RAY_WORKER_CONTEXTS.values():
+            old.close()
+        _RAY_WORKER_CONTEXTS.clear()
+        _RAY_WORKER_CONTEXTS[key] = TaskContexts(config)
+    return run_one_episode(_RAY_WORKER_CONTEXTS[key], item)
+
+
+def check_same_config(existing: list[dict], task: str, config_hash: str, out: str) -> None:
+    for old in existing:
+        if old["task"] == task and old["config_hash"] != config_hash:
+            raise ResultsError(
+                f"{out}: {task} instance {old['instance']} seed {old['seed']} was run with another configuration "
+                f"(config hash {old['config_hash']}, this run {config_hash}); use another --out")
+
+
 def run(config: RunConfig) -> list[dict]:
     """Every missing episode of the run; returns the records written now."""
-    from importlib.metadata import version
+    from functools import partial
 
     from tqdm import tqdm
 
-    import sim_envs
-    from data_gen.task_sets import TASK_SET_VERSION, load_task_file
-    from vp2_eval.episode import run_episode
+    from data_gen.task_sets import load_task_file
+    from sim_envs import parallel
 
     tasks = validate(config)
     existing = read_records(config.out)
@@ -204,52 +289,30 @@ def run(config: RunConfig) -> list[dict]:
     successes = [bool(r["success"]) for r in existing if r["task"] in tasks]
     bar = tqdm(total=total, initial=total - len(todo), desc=f"vp2-eval {config.model}", unit="episode",
                disable=not config.progress, mininterval=1.0)
-    package = version("adaworld-robot")
-    current_task, task_model, env = None, None, None
+    contexts = TaskContexts(config, existing)
+    if config.backend == "ray":  # each Ray worker simulates its episodes in its own process
+        ray_config = replace(config, workers=1)
+        episodes = ((item[:3], outcome) for item, outcome in parallel.imap_unordered(
+            partial(_run_in_ray_worker, ray_config), todo, "ray", config.workers, config.address))
+    else:
+        episodes = ((item, run_one_episode(contexts, item)) for item in todo)
     try:
-        for task, instance, seed in todo:
-            if task != current_task:
-                if task_model is not None:
-                    task_model.close()
-                    env.close()
-                env = sim_envs.make(task).unwrapped
-                task_model = TaskModel(config, task, env.action_space.shape[0])
-                for record in existing:
-                    if record["task"] == task and record["config_hash"] != task_model.config_hash:
-                        raise ResultsError(
-                            f"{config.out}: {task} instance {record['instance']} seed {record['seed']} was run with "
-                            f"another configuration (config hash {record['config_hash']}, this run "
-                            f"{task_model.config_hash}); use another --out")
-                current_task = task
-            rng = episode_rng(task, instance.index, seed)
-            start = time.perf_counter()
-            result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync)
-            seconds = time.perf_counter() - start
-            record = {
-                "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
-                "success": bool(result.success), "final_score": result.final_score, "best_score": result.best_score,
-                "episode_seconds": round(seconds, 3), "unstable_step": result.unstable_step,
-                "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
-                "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
-                if result.planning_seconds else 0.0,
-                "model_seconds": round(task_model.timed.seconds, 3) if task_model.model is not None else 0.0,
-                "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
-                "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
-                "samples": task_model.planner_config.samples if task_model.model else 0,
-                "cost": task_model.cost_name if task_model.model else "none",
-                "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed, "package_version": package,
-            }
+        for (task, instance, seed), outcome in episodes:
+            if isinstance(outcome, parallel.WorkerDied):
+                raise RuntimeError(f"{task} instance {instance.index} seed {seed}: {outcome.reason}")
+            record, result = outcome
+            check_same_config(existing, task, record["config_hash"], config.out)
             append_record(config.out, record)
             written.append(record)
-            if config.gif:
+            if config.gif and result.executed:  # an episode that diverged at once has no frames
                 name = f"{task.split('/')[-1]}_i{instance.index:03d}_s{seed}.gif"
                 write_episode_gif(os.path.join(config.gif, name), result, instance.goal_image)
             successes.append(record["success"])
             bar.set_postfix(success_pct=f"{100.0 * np.mean(successes):.1f}")
             bar.update(1)
     finally:
+        if hasattr(episodes, "close"):
+            episodes.close()
         bar.close()
-        if task_model is not None:
-            task_model.close()
-            env.close()
+        contexts.close()
     return written

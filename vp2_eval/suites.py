@@ -10,7 +10,7 @@ import os
 from data_gen.task_sets import METAWORLD, ROBODESK, ROBOSUITE, task_file_name
 from vp2_eval.planners import MPPIConfig
 
-PAPER_ROBODESK = tuple(f"vp2/RoboDesk-{name}-v0" for name in (
+PAPER_ROBODESK = tuple(f"vp2/RoboDesk-{name}-v1" for name in (
     "OpenSlide", "PushBlue", "PushGreen", "PushRed", "UprightBlockOffTable"))
 SUITES: dict[str, tuple[str, ...]] = {
     "vp2": ROBOSUITE + PAPER_ROBODESK,
@@ -21,12 +21,12 @@ SUITES: dict[str, tuple[str, ...]] = {
 }
 ALL_TASKS = tuple(dict.fromkeys(ROBOSUITE + ROBODESK + METAWORLD))
 # The tasks the protocol plans with 800 samples instead of 200.
-WIDE_SEARCH_TASKS = ("vp2/RoboDesk-OpenSlide-v0", "vp2/RoboDesk-OpenDrawer-v0")
+WIDE_SEARCH_TASKS = ("vp2/RoboDesk-OpenSlide-v1", "vp2/RoboDesk-OpenDrawer-v1")
 DEFAULT_TASKS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tasks")
 
 
 def resolve_tasks(names: tuple[str, ...] | list[str]) -> list[str]:
-    """Suite names and task ids (``vp2/RoboDesk-PushRed-v0`` or the short ``RoboDesk-PushRed-v0``), in order,
+    """Suite names and task ids (``vp2/RoboDesk-PushRed-v1`` or the short ``RoboDesk-PushRed-v1``), in order,
     without repeats."""
     tasks: list[str] = []
     for name in names:

@@ -15,8 +15,9 @@ unless a waypoint opens it; the wrist stays still unless a waypoint turns the fi
   ~0.036 m per step against it instead of ~0.08, as in the original RoboDesk), so the 0.35-0.55 m the slide must
   travel rarely fit in one 15-step episode: the script needs ~23 steps.
 - open_drawer: fingers open across the handle's bar (wrist turned), down around it from above (it sits in front of
-  the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot soon
-  folds the elbow onto its joint limit, where the hand stalls or rides up off the bar: few episodes open it.
+  the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot folds the
+  elbow to near its joint limit; the controller's limit-aware IK (``sim_envs.robodesk_scene``) keeps the hand on
+  its line there, and a grasp 1.5 cm below the bar's centre keeps the bar between the pads through the pull.
 - upright_block_off_table / flat_block_off_table: beside the block on its -x side, down to a low contact height,
   then along +x off the desk's right edge. The ball lies at lower x and the other block at other y (the upright
   block at reset y 0.785-0.835, the flat one at 0.635-0.705), so a straight push along x mostly leaves them alone.
@@ -43,13 +44,13 @@ from data_gen.policies.base import Policy
 from sim_envs.robodesk_scene import BLOCKS
 
 TASK_OF_ENV_ID = {
-    "vp2/RoboDesk-PushRed-v0": "push_red",
-    "vp2/RoboDesk-PushGreen-v0": "push_green",
-    "vp2/RoboDesk-PushBlue-v0": "push_blue",
-    "vp2/RoboDesk-OpenSlide-v0": "open_slide",
-    "vp2/RoboDesk-OpenDrawer-v0": "open_drawer",
-    "vp2/RoboDesk-UprightBlockOffTable-v0": "upright_block_off_table",
-    "vp2/RoboDesk-FlatBlockOffTable-v0": "flat_block_off_table",
+    "vp2/RoboDesk-PushRed-v1": "push_red",
+    "vp2/RoboDesk-PushGreen-v1": "push_green",
+    "vp2/RoboDesk-PushBlue-v1": "push_blue",
+    "vp2/RoboDesk-OpenSlide-v1": "open_slide",
+    "vp2/RoboDesk-OpenDrawer-v1": "open_drawer",
+    "vp2/RoboDesk-UprightBlockOffTable-v1": "upright_block_off_table",
+    "vp2/RoboDesk-FlatBlockOffTable-v1": "flat_block_off_table",
 }
 
 DESK_TOP_Z = 0.76  # the desk top's upper face
@@ -92,7 +93,8 @@ class RoboDeskScriptConfig:
     slide_contact_x_m: float = 0.03  # fingertip centre to the handle's centre while pushing
     slide_open_qpos: float = 0.6  # push until the slide joint would be here (success needs > 0.55)
     # open_drawer: grasp the handle's bar from above, fingers open across it, then pull
-    drawer_grasp_z_m: float = -0.025  # fingertips below the bar's centre: the bar sits between the finger pads
+    # fingertips below the bar's centre; solved of 50 seeds at -0.005: 27, -0.01: 48, -0.015: 50, -0.02: 50
+    drawer_grasp_z_m: float = -0.015
     drawer_approach_m: float = 0.08  # above the grasp point before descending
     drawer_pull_z_m: float = 0.0  # the pull aims this far below the grasp: pulling towards the robot lifts the hand
     drawer_pull_speed: float = 1.0
