@@ -11,7 +11,7 @@ from adaworld_robot.world_model import WorldModel, WorldModelConfig
 KINDS = ("lam", "world_model", "adapted_world_model")
 # Fields added after checkpoints were written: a config without one was trained before it, with this value.
 LEGACY_LAM_FIELDS = {"difference_input": False, "position_scale": 1.0}
-LEGACY_WORLD_MODEL_FIELDS = {"predict_change": False, "position_scale": 1.0}
+LEGACY_WORLD_MODEL_FIELDS = {"predict_change": False, "position_scale": 1.0, "action_tokens": False}
 
 
 def build(config: dict) -> torch.nn.Module:

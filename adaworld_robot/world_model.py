@@ -19,7 +19,12 @@ Deviations from the paper, each for speed on a 2-core CPU (measured in benchmark
   move between frames, and predicting whole frames, the adapted action-agnostic model of session 2 fell below
   copying the last frame on held-out pushes (10-step PSNR 16.5 vs 18.3 dB);
 - the fixed position embedding at amplitude ``position_scale`` 0.02 instead of 1 (see ``lam``: at 1 it drowns the
-  patch contents).
+  patch contents);
+- training noise levels ln σ ~ N(0.5, 1.2²), far above EDM/DIAMOND's N(-0.4, 1.2²) relative to ``sigma_data``:
+  planning samples in 1-2 steps from σ = 5, where the first step is the whole prediction, and a model trained
+  mostly at low noise never learns that step. On the square video (dim 64, 2 blocks, true 2-D actions, 400 steps of
+  batch 32; 1-step PSNR, copying the last frame 22.3 dB): N(-1.6, 1.2²) (DIAMOND's, shifted by ln(0.15/0.5))
+  20.4 dB, the square erased, at any σ_max; N(0, 1) 21.6; N(0.5, 1.2²) 22.5; N(1.5, 0.3²), plain regression, 23.1.
 """
 from __future__ import annotations
 
@@ -48,8 +53,9 @@ class WorldModelConfig:
     backbone: str = "stacked"
     predict_change: bool = True  # denoise the change from the last history frame (a deviation, see above)
     position_scale: float = 0.02
+    action_tokens: bool = True  # the action is also added to every patch token, not only through AdaLN (see above)
     sigma_data: float = 0.15  # the denoised target's spread: 0.15 for the change, ~0.5 for whole frames
-    train_log_sigma_mean: float = -1.6  # EDM/DIAMOND's -0.4 at sigma_data 0.5, shifted by ln(0.15 / 0.5)
+    train_log_sigma_mean: float = 0.5  # training noise levels: ln σ ~ N(mean, std²); see the module docstring
     train_log_sigma_std: float = 1.2
     sigma_min: float = 2e-3
     sigma_max: float = 5.0
@@ -87,6 +93,7 @@ class Denoiser(nn.Module):
         condition_dim = c.dim
         self.condition = nn.Sequential(nn.Linear(4 * c.dim, condition_dim), nn.SiLU(), nn.Linear(condition_dim, condition_dim))
         self.action_embed = nn.Linear(c.action_dim, c.dim)
+        self.action_token_embed = nn.Linear(c.action_dim, c.dim) if c.action_tokens else None
         block = SpatialBlock if c.backbone == "stacked" else SpatioTemporalBlock
         self.blocks = nn.ModuleList(block(c.dim, c.heads, condition_dim) for _ in range(c.blocks))
         self.norm = nn.LayerNorm(c.dim)
@@ -106,13 +113,16 @@ class Denoiser(nn.Module):
                                               self.action_embed(action)], dim=1))
         frames = torch.cat([memory, noisy[:, None]], dim=1)  # B K+1 H W C
         patches = patchify(frames, c.patch_size)  # B K+1 N P
+        on_tokens = 0.0 if self.action_token_embed is None else self.action_token_embed(action)[:, None]  # B 1 D
         if c.backbone == "stacked":
-            x = self.patch_embed(patches.permute(0, 2, 1, 3).flatten(2)) + self.position  # B N D
+            x = self.patch_embed(patches.permute(0, 2, 1, 3).flatten(2)) + self.position + on_tokens  # B N D
             for block in self.blocks:
                 x = block(x, condition)
             out = self.head(self.norm(x))[:, None]  # B 1 N P
         else:
             x = self.patch_embed(patches) + self.position  # B K+1 N D
+            if self.action_token_embed is not None:
+                x = x + on_tokens[:, None]
             for block in self.blocks:
                 x = block(x, condition)
             out = self.head(self.norm(x[:, -1:]))  # the noisy frame's tokens: B 1 N P
