@@ -24,7 +24,9 @@ Deviations from the paper, each for speed on a 2-core CPU (measured in benchmark
   planning samples in 1-2 steps from σ = 5, where the first step is the whole prediction, and a model trained
   mostly at low noise never learns that step. On the square video (dim 64, 2 blocks, true 2-D actions, 400 steps of
   batch 32; 1-step PSNR, copying the last frame 22.3 dB): N(-1.6, 1.2²) (DIAMOND's, shifted by ln(0.15/0.5))
-  20.4 dB, the square erased, at any σ_max; N(0, 1) 21.6; N(0.5, 1.2²) 22.5; N(1.5, 0.3²), plain regression, 23.1.
+  20.4 dB, the square erased, at any σ_max; N(0, 1) 21.6; N(0.5, 1.2²) 22.5; N(1.5, 0.3²), plain regression, 23.1;
+- ``action_tokens``: the action is also added to every patch token, as the LAM decoder adds its latent, besides
+  modulating every block (same setting: 22.5 dB with, 22.2 without).
 """
 from __future__ import annotations
 
@@ -53,7 +55,7 @@ class WorldModelConfig:
     backbone: str = "stacked"
     predict_change: bool = True  # denoise the change from the last history frame (a deviation, see above)
     position_scale: float = 0.02
-    action_tokens: bool = True  # the action is also added to every patch token, not only through AdaLN (see above)
+    action_tokens: bool = True  # the action also added to every patch token, not only through AdaLN (see above)
     sigma_data: float = 0.15  # the denoised target's spread: 0.15 for the change, ~0.5 for whole frames
     train_log_sigma_mean: float = 0.5  # training noise levels: ln σ ~ N(mean, std²); see the module docstring
     train_log_sigma_std: float = 1.2
