@@ -35,7 +35,7 @@ collect data/robodesk_noise02.hdf5 $ROBODESK_ENVS --policy scripted --episodes 1
 
 # 2. action-aware pretraining: the LAM, then the world model on its latent actions, and the action-agnostic twin
 WM="--data data/pretrain.hdf5 --dim 128 --blocks 4 --patch-size 8 --memory 4 --steps 4000 --batch-size 32"
-train runs/lam train-lam --data data/pretrain.hdf5 --steps 4000 --batch-size 32
+train runs/lam train-lam --data data/pretrain.hdf5 --steps 3000 --batch-size 32
 train runs/wm_agnostic train-wm $WM --action-agnostic
 train runs/wm_adaworld train-wm $WM --lam runs/lam
 
