@@ -14,9 +14,10 @@ Dynamics, chosen for speed; the end effector still moves as far, and the same wa
   and the block within 1 cm);
 - slower updates let the servos close more of the gap between them, so the per-update steps are scaled up to give
   the original's displacement: 10.37 mm (not 10 mm) of end-effector target and 2.114 % (not 2 %) of the wrist range.
-  From the same start (``benchmarks/bench_robodesk.py``) an action moves the hand within 2 mm of where the
-  original's does, e.g. (1, 0, 0) by 0.082 m in both and (0, 0, -1) by 0.086 m in the original and 0.085 m in
-  ours; action[3] = 1 turns the wrist by 0.640 rad in both;
+  From the same start (``benchmarks/bench_robodesk.py``) an action moves the hand within 5 mm of where the
+  original's does, e.g. (1, 0, 0) by 0.082 m in both and (0, 0, -1) by 0.086 m in the original and 0.090 m in
+  ours (v0, without the joint-limit handling: within 2 mm, 0.085 m; the reset elbow sits inside the limit margin,
+  where the null-space pull shifts the servo lag a little); action[3] = 1 turns the wrist by 0.640 rad in both;
 - images: the protocol's free camera at 120×120, cropped and Lanczos-resized to 64×64, with the renderer's defaults
   (no MSAA or shadows: shadows alone cost 30+ ms a frame here); the original's frames look brighter for it.
 
