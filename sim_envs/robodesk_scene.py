@@ -22,7 +22,7 @@ limit, as pulling the drawer towards the robot leaves it, the other joints took 
 not, and the hand rose instead of following the action (28 cm over two pulls; no script could open the drawer).
 Joints at a limit that the step would push further are held out of it and the step solved without them, and within
 a margin of a limit a pull back from it is added in the Jacobian's null space, which leaves the commanded hand
-motion as it was (the calibration is unchanged; the achieved one moves by up to 3 mm per action, see ``robodesk``).
+motion as it was (the calibration is unchanged; the achieved one changes by up to 5 mm per action, see ``robodesk``).
 """
 from __future__ import annotations
 
