@@ -149,12 +149,13 @@ class ArmController:
         at a limit that the step would push further are held still and the step is solved again without them."""
         cfg = self.config
         free = np.ones(jac.shape[1], dtype=bool)
+        limit_pull = self._limit_pull(q)
         for _ in range(2):
             jac_free = jac * free
             normal = jac_free @ jac_free.T
             normal.flat[::4] += cfg.ik_damping**2
             pinv = jac_free.T @ np.linalg.inv(normal)  # (6, 3)
-            pull = self._limit_pull(q) * free
+            pull = limit_pull * free
             step = pinv @ offset + pull - pinv @ (jac_free @ pull)
             blocked = free & (((q <= self._joint_low + cfg.limit_lock_tolerance) & (step < 0))
                               | ((q >= self._joint_high - cfg.limit_lock_tolerance) & (step > 0)))

@@ -301,7 +301,8 @@ def run(config: RunConfig) -> list[dict]:
             if isinstance(outcome, parallel.WorkerDied):
                 raise RuntimeError(f"{task} instance {instance.index} seed {seed}: {outcome.reason}")
             record, result = outcome
-            check_same_config(existing, task, record["config_hash"], config.out)
+            if config.backend == "ray":  # locally, TaskContexts checked before the task's first episode
+                check_same_config(existing, task, record["config_hash"], config.out)
             append_record(config.out, record)
             written.append(record)
             if config.gif and result.executed:  # an episode that diverged at once has no frames
