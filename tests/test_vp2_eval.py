@@ -243,6 +243,24 @@ def test_an_episode_whose_simulation_diverges_ends_there_and_is_recorded(tmp_pat
     assert written[0]["unstable_step"] == 0 and written[0]["success"] is False
 
 
+def test_stopping_at_success_keeps_the_success_and_ends_the_episode_at_its_first_solved_state(tmp_path):
+    """A robosuite push instance that starts at its own goal is solved at the first recorded state: with
+    --stop-at-success the episode ends there (no agent step played), without it all 15 steps are played."""
+    from data_gen.task_sets import load_task_file, write_task_file
+
+    task = "vp2/RobosuitePush-v1"
+    instance = load_task_file(os.path.join(ROOT, "tasks", "RobosuitePush-v1.hdf5"))[0]
+    (tmp_path / "tasks").mkdir()
+    write_task_file(str(tmp_path / "tasks" / "RobosuitePush-v1.hdf5"), task,
+                    [dataclasses.replace(instance, initial_state=instance.goal_state)], suite_seed=0)
+    runs = {}
+    for stop in (True, False):
+        runs[stop] = run(RunConfig(model="random", suite=(task,), seeds=(1,), tasks_dir=str(tmp_path / "tasks"),
+                                   stop_at_success=stop, out=str(tmp_path / f"{stop}.jsonl"), progress=False))[0]
+    assert runs[True]["success"] and runs[True]["steps_played"] == 0 and runs[True]["stopped_at_success"]
+    assert runs[False]["success"] and runs[False]["steps_played"] == 15 and not runs[False]["stopped_at_success"]
+
+
 ORACLE_INSTANCE = 0
 
 

@@ -28,6 +28,7 @@ class EpisodeResult:
     executed: list[np.ndarray] = field(default_factory=list)  # the 16 recorded frames, uint8
     predicted: list[np.ndarray] = field(default_factory=list)  # per plan: the best sequence's predicted frames
     unstable_step: int | None = None  # the agent step at which the simulation went unstable, ending the episode
+    steps_played: int = 0  # agent steps executed (fewer than 15 where the episode stopped at success)
 
 
 class TimedModel:
@@ -55,9 +56,12 @@ def judge(env, instance: TaskInstance) -> tuple[bool, float]:
 
 
 def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.random.Generator,
-                sync: Callable[[np.ndarray], None] | None = None) -> EpisodeResult:
+                sync: Callable[[np.ndarray], None] | None = None, stop_at_success: bool = False) -> EpisodeResult:
     """``env`` is the unwrapped env of the instance's task. ``plan`` None acts uniformly at random (the floor).
-    ``sync`` receives the simulator state before each plan (the oracle plays its samples from it)."""
+    ``sync`` receives the simulator state before each plan (the oracle plays its samples from it).
+    ``stop_at_success`` ends the episode at its first solved state: success counts at any step, so the success
+    is the same as the full episode's, and the steps after it (the oracle's most expensive part) are saved; the
+    final score is then the score at that state."""
     env.reset(seed=instance.seed)
     env.set_state(instance.initial_state)
     zero = np.zeros(env.action_space.shape, np.float32)
@@ -73,6 +77,8 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
     result = EpisodeResult(success, score, best)
     previous_plan, action = None, zero.astype(np.float64)
     for step in range(EPISODE_STEPS):
+        if result.success and stop_at_success:
+            break
         if step > 0:
             if plan is None:
                 action = rng.uniform(-1.0, 1.0, size=zero.shape)
@@ -93,6 +99,7 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
             # unless it was solved before (rare: the RoboDesk IK against a button under extreme actions).
             result.unstable_step = step + 1
             break
+        result.steps_played = step + 1
         solved, score = judge(env, instance)
         result.success |= solved
         best = min(best, score)

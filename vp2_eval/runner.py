@@ -51,6 +51,9 @@ class RunConfig:
     tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
     out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
     gif: str = field(default="", metadata={"help": "folder for a GIF per episode: executed | predicted | goal"})
+    stop_at_success: bool = field(default=False, metadata={
+        "help": "end each episode at its first solved state: the same success (it counts at any step), less time; "
+                "the final score is then that state's"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
 
@@ -212,19 +215,23 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
     from importlib.metadata import version
 
     from data_gen.task_sets import TASK_SET_VERSION
-    from vp2_eval.episode import run_episode
+    from vp2_eval.episode import EPISODE_STEPS, run_episode
 
     task, instance, seed = item
     env, task_model = contexts.get(task)
     config = contexts.config
     rng = episode_rng(task, instance.index, seed)
     start = time.perf_counter()
-    result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync)
+    result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync,
+                         config.stop_at_success)
     seconds = time.perf_counter() - start
     record = {
         "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
         "success": bool(result.success), "final_score": result.final_score, "best_score": result.best_score,
         "episode_seconds": round(seconds, 3), "unstable_step": result.unstable_step,
+        "steps_played": result.steps_played,
+        "stopped_at_success": bool(result.success and result.steps_played < EPISODE_STEPS
+                                   and result.unstable_step is None),
         "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
         "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
         if result.planning_seconds else 0.0,
