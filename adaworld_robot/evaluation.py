@@ -1,7 +1,9 @@
 """``adaworld-robot evaluate``: how well checkpoints predict held-out video.
 
 Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions (pretrained
-action-agnostic ones: with their zero condition), PSNR and SSIM per predicted step, beside the copy-last-frame baseline (predicting that nothing moves). LAM checkpoints: ΔPSNR
+action-agnostic ones: with their zero condition), PSNR and SSIM per predicted step, beside the copy-last-frame baseline (predicting that nothing moves), and their action controllability: the same
+rollout driven by another demo's actions, and ΔPSNR = PSNR with the demo's own actions minus with the other's (what a
+planner needs: a model that ignores its actions scores 0 however sharp its frames). LAM checkpoints: ΔPSNR
 controllability (decoder PSNR with each pair's own latent action minus with another pair's).
 """
 from __future__ import annotations
@@ -98,7 +100,13 @@ def evaluate(run: EvaluateRun) -> dict:
                              f"{actions.shape[2]}-D ones")
         predicted = model.rollout(frames[:, :run.context], actions, run.sampling_steps or None,
                                   torch.Generator().manual_seed(run.seed)).clamp(0, 1)
-        results["models"][label(path)] = per_step_scores(predicted, real)
+        scores = per_step_scores(predicted, real)
+        if len(chosen) > 1:  # each demo driven by the next one's actions, the sampler's noise the same
+            other = model.rollout(frames[:, :run.context], actions.roll(1, dims=0), run.sampling_steps or None,
+                                  torch.Generator().manual_seed(run.seed)).clamp(0, 1)
+            scores["psnr_other_actions_db"] = per_step_scores(other, real)["psnr_db"]
+            scores["delta_psnr_db"] = float(np.mean(scores["psnr_db"]) - np.mean(scores["psnr_other_actions_db"]))
+        results["models"][label(path)] = scores
     if run.out:
         os.makedirs(os.path.dirname(os.path.abspath(run.out)) or ".", exist_ok=True)
         tmp = run.out + ".tmp"
@@ -122,7 +130,11 @@ def format_results(results: dict) -> str:
     lines.append(f"{'mean':>4} " + " ".join(f"{np.mean(rollouts[n]['psnr_db']):>19.2f} / "
                                             f"{np.mean(rollouts[n]['ssim']):.3f}" for n in names))
     for name, scores in results["models"].items():
-        if "delta_psnr_db" in scores:
+        if "psnr_other_actions_db" in scores:
+            lines.append(f"{name}: mean PSNR {np.mean(scores['psnr_db']):.2f} dB with the demos' own actions, "
+                         f"{np.mean(scores['psnr_other_actions_db']):.2f} with another demo's: action ΔPSNR "
+                         f"{scores['delta_psnr_db']:.2f} dB")
+        elif "delta_psnr_db" in scores:
             lines.append(f"{name}: PSNR {scores['psnr_db']:.2f} dB with its own latent, "
                          f"{scores['psnr_other_latent_db']:.2f} with another clip's: ΔPSNR "
                          f"{scores['delta_psnr_db']:.2f} dB (copying frame t: {scores['copy_psnr_db']:.2f} dB)")

@@ -192,6 +192,7 @@ def test_adaptation_lowers_prediction_error_where_the_action_moves_a_square(vide
     assert len(next(iter(pretrained.values()))["psnr_db"]) == 4  # a pretrained twin rolls out on its zero condition
     assert name.startswith("action-agnostic") and len(scores["psnr_db"]) == len(scores["ssim"]) == 4
     assert results["demos"] == 2 and all(s < 1.0 for s in results["copy_last_frame"]["ssim"])
+    assert scores["delta_psnr_db"] > 0  # its own actions predict the square better than the other demo's
     assert json.load(open(tmp_path / "e.json"))["models"][name] == scores
     assert "copy last frame" in format_results(results)
 
