@@ -111,6 +111,17 @@ def _draw_robot_with_hulls(model: mujoco.MjModel, robot_bodies: set[int]) -> Non
             model.geom_rgba[geom] = ROBOT_COLOR
 
 
+def inverse_3x3(matrix: np.ndarray) -> np.ndarray:
+    """The inverse of an invertible 3×3 matrix by cofactors. Not np.linalg.inv: a LAPACK call through a multithreaded
+    OpenBLAS took 5 ms instead of 12 µs whenever the cores were busy (its threads wait for a free core), which made
+    a RoboDesk step 10× slower (138 vs 14 ms) beside a training job; the IK inverts 20 of these per action."""
+    (a, b, c), (d, e, f), (g, h, i) = matrix
+    cofactors = np.array([[e * i - f * h, c * h - b * i, b * f - c * e],
+                          [f * g - d * i, a * i - c * g, c * d - a * f],
+                          [d * h - e * g, b * g - a * h, a * e - b * d]])
+    return cofactors / (a * cofactors[0, 0] + b * cofactors[1, 0] + c * cofactors[2, 0])
+
+
 @dataclass(frozen=True)
 class ArmControllerConfig:
     end_effector_step_m: float = 0.01  # target offset per control update at |action| = 1 (the original's scale)
@@ -154,7 +165,7 @@ class ArmController:
             jac_free = jac * free
             normal = jac_free @ jac_free.T
             normal.flat[::4] += cfg.ik_damping**2
-            pinv = jac_free.T @ np.linalg.inv(normal)  # (6, 3)
+            pinv = jac_free.T @ inverse_3x3(normal)  # (6, 3)
             pull = limit_pull * free
             step = pinv @ offset + pull - pinv @ (jac_free @ pull)
             blocked = free & (((q <= self._joint_low + cfg.limit_lock_tolerance) & (step < 0))
