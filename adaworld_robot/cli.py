@@ -5,7 +5,7 @@ import argparse
 import sys
 from dataclasses import MISSING, fields
 
-from adaworld_robot import evaluation
+from adaworld_robot import applications, evaluation
 from adaworld_robot.checkpoints import CheckpointError
 from adaworld_robot.data import DataError
 from adaworld_robot.distributed import Distributed
@@ -24,7 +24,8 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides
         if isinstance(default, bool):
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=help_text)
         elif isinstance(default, tuple):
-            parser.add_argument(flag, nargs="+", default=list(default), help=help_text, required=not default)
+            parser.add_argument(flag, nargs="+", default=list(default), help=help_text, required=not default,
+                                type=type(default[0]) if default else str)
         else:
             parser.add_argument(flag, type=type(default), default=default, help=f"{help_text} (default: {default})")
 
@@ -54,12 +55,30 @@ def main(argv: list[str] | None = None) -> int:
     evaluate = commands.add_parser("evaluate", help="per-step PSNR/SSIM of open-loop rollouts on held-out demos "
                                                     "(and the LAMs' ΔPSNR)", description=evaluation.__doc__)
     add_config_arguments(evaluate, evaluation.EvaluateRun)
+    transfer = commands.add_parser("transfer", help="replay a demo's latent actions from another trajectory's first "
+                                                    "frame (GIF)", description=applications.__doc__)
+    add_config_arguments(transfer, applications.TransferRun)
+    options = commands.add_parser("action-options", help="control options by k-means over latent actions, and their "
+                                                         "ΔPSNR", description=applications.__doc__)
+    add_config_arguments(options, applications.ActionOptionsRun)
     args = parser.parse_args(argv)
     try:
         from adaworld_robot import recipes
 
         if args.command == "evaluate":
             print(evaluation.format_results(evaluation.evaluate(config_from_arguments(evaluation.EvaluateRun, args))))
+            return 0
+        if args.command == "transfer":
+            run = config_from_arguments(applications.TransferRun, args)
+            result = applications.transfer(run)
+            print(f"{result['steps']} latent actions transferred; wrote {run.out} (demonstration | target | "
+                  f"transferred). Re-read latents vs the demonstration's: cosine "
+                  f"{result['latent_cosine_transferred']:.3f} (the target's own actions: "
+                  f"{result['latent_cosine_target_own']:.3f})")
+            return 0
+        if args.command == "action-options":
+            run = config_from_arguments(applications.ActionOptionsRun, args)
+            print(applications.format_options(applications.action_options(run)))
             return 0
         if args.command == "rollout":
             for name, value in recipes.rollout_gif(config_from_arguments(RolloutRun, args)).items():

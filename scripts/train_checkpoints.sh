@@ -59,6 +59,8 @@ export_run() {  # export_run RUN_DIR DEST
   cp "$last/config.json" "$last/ema.safetensors" "$2/"
 }
 export_run runs/lam checkpoints/lam
+export_run runs/wm_adaworld checkpoints/pretrained/adaworld
+export_run runs/wm_agnostic checkpoints/pretrained/action_agnostic
 export_run runs/adaworld_push checkpoints/adaworld/robosuite_push
 export_run runs/adaworld_robodesk checkpoints/adaworld/robodesk
 export_run runs/agnostic_push checkpoints/action_agnostic/robosuite_push

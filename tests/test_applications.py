@@ -1,0 +1,76 @@
+"""Latent actions without training: action transfer and control options by clustering, on the square video."""
+from __future__ import annotations
+
+import json
+
+import imageio.v2 as imageio
+import pytest
+import torch
+
+from adaworld_robot.applications import kmeans
+from adaworld_robot.cli import main as adaworld_main
+from tests.test_adaworld_robot import square_video
+
+TINY = ["--dim", "32", "--batch-size", "16", "--precision", "fp32", "--no-progress", "--warmup-steps", "5",
+        "--learning-rate", "1e-3"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny LAM that reads the square's move (ΔPSNR > 0, as test_adaworld_robot checks) and a latent-action world
+    model on its latents, both through the CLI."""
+    root = tmp_path_factory.mktemp("applications")
+    video = square_video(str(root / "square.hdf5"))
+    lam, wm = str(root / "lam"), str(root / "wm")
+    assert adaworld_main(["train-lam", "--data", video, "--out", lam, "--steps", "200", "--encoder-blocks", "1",
+                          "--decoder-blocks", "1", *TINY]) == 0
+    assert adaworld_main(["train-wm", "--data", video, "--lam", lam, "--out", wm, "--steps", "30", "--blocks", "1",
+                          "--memory", "2", *TINY]) == 0
+    return {"video": video, "lam": lam, "wm": wm, "root": root}
+
+
+def test_kmeans_finds_well_separated_clusters():
+    generator = torch.Generator().manual_seed(0)
+    truth = torch.tensor([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    points = torch.cat([c + 0.1 * torch.randn(50, 2, generator=generator) for c in truth])
+    centres = kmeans(points, 3, 20, generator)
+    distances = torch.cdist(truth, centres)
+    assert (distances.min(dim=1).values < 0.1).all() and len(set(distances.argmin(dim=1).tolist())) == 3
+
+
+def test_control_options_from_clustered_latents_steer_the_decoder(trained, capsys):
+    out = trained["root"] / "options.json"
+    assert adaworld_main(["action-options", "--lam", trained["lam"], "--data", trained["video"], "--k", "2", "6",
+                          "--pairs", "200", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    table = json.loads(out.read_text())
+    assert set(table["options"]) == {"2", "6"} and "ΔPSNR" in printed
+    # the nearest option predicts the square's move better than another option would
+    assert table["options"]["6"]["delta_psnr_db"] > 0
+    assert table["raw_latents"]["delta_psnr_db"] > 0
+
+
+def test_transfer_replays_a_demos_latent_actions_from_another_first_frame(trained, capsys):
+    out = trained["root"] / "transfer.gif"
+    video = trained["video"]
+    assert adaworld_main(["transfer", "--lam", trained["lam"], "--world-model", trained["wm"], "--demo",
+                          f"{video}:demo_10", "--target", f"{video}:demo_11", "--horizon", "5", "--out", str(out)]) == 0
+    frames = imageio.mimread(str(out))
+    assert len(frames) == 6 and frames[0].shape[:2] == (64 * 3, 64 * 3 * 3)  # demo | target | transferred, 3x
+    assert "cosine" in capsys.readouterr().out
+
+
+def test_transfer_refuses_bad_input_in_one_line(trained, tmp_path, capsys):
+    video = trained["video"]
+    agnostic = str(tmp_path / "agnostic")
+    assert adaworld_main(["train-wm", "--data", video, "--action-agnostic", "--out", agnostic, "--steps", "1",
+                          "--blocks", "1", "--memory", "2", *TINY]) == 0
+    capsys.readouterr()
+    cases = [(["--world-model", agnostic, "--demo", f"{video}:demo_1"], "action-agnostic"),
+             (["--world-model", trained["wm"], "--demo", f"{video}:demo_99"], "no data/demo_99"),
+             (["--world-model", trained["wm"], "--demo", "demo_1"], "FILE:demo_N")]
+    for arguments, message in cases:
+        assert adaworld_main(["transfer", "--lam", trained["lam"], "--target", f"{video}:demo_0", *arguments,
+                              "--out", str(tmp_path / "t.gif")]) == 2
+        error = capsys.readouterr().err.strip()
+        assert message in error and len(error.splitlines()) == 1
