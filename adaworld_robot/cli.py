@@ -5,7 +5,7 @@ import argparse
 import sys
 from dataclasses import MISSING, fields
 
-from adaworld_robot import applications, evaluation
+from adaworld_robot import applications, curves, evaluation
 from adaworld_robot.checkpoints import CheckpointError
 from adaworld_robot.data import DataError
 from adaworld_robot.distributed import Distributed
@@ -13,11 +13,14 @@ from adaworld_robot.recipes import AdaptRun, LAMRun, RolloutRun, WorldModelRun
 from adaworld_robot.train import TrainConfig, TrainingError
 
 
-def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides: dict | None = None) -> None:
-    """One option per dataclass field, help from the field's metadata. (sim_envs.cli has the simulator-side twin;
-    this package imports no simulator package.)"""
+def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides: dict | None = None,
+                         exclude: tuple[str, ...] = ()) -> None:
+    """One option per dataclass field (but ``exclude``), help from the field's metadata. (sim_envs.cli has the
+    simulator-side twin; this package imports no simulator package.)"""
     overrides = overrides or {}
     for f in fields(config_type):
+        if f.name in exclude:
+            continue
         default = overrides.get(f.name, f.default if f.default_factory is MISSING else f.default_factory())
         flag = "--" + f.name.replace("_", "-")
         help_text = f.metadata.get("help", "")
@@ -31,8 +34,9 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides
 
 
 def config_from_arguments(config_type, args: argparse.Namespace):
+    """The config of the parsed options; fields without an option keep their defaults."""
     return config_type(**{f.name: tuple(v) if isinstance(v := getattr(args, f.name), list) else v
-                          for f in fields(config_type)})
+                          for f in fields(config_type) if hasattr(args, f.name)})
 
 
 COMMANDS = {
@@ -40,7 +44,11 @@ COMMANDS = {
     "train-wm": (WorldModelRun, "pretrain a world model on LAM-labelled video (or --action-agnostic)", {"steps": 4000}),
     "adapt": (AdaptRun, "adapt a world model to raw robot actions (MLP fit, then brief finetuning)",
               {"steps": 1000, "batch_size": 32, "learning_rate": 5e-4, "warmup_steps": 50}),
+    "adaptation-curve": (curves.CurveRun, "held-out PSNR after 0-800 finetuning steps per pretrained world model "
+                         "(curve.json, curve.png)", {"batch_size": 32, "learning_rate": 5e-4, "warmup_steps": 50}),
 }
+# set by the command itself: the largest of --at-steps, a checkpoint at each, resumed when its runs exist
+CURVE_TRAIN_FIELDS = ("steps", "checkpoint_every", "resume")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, (run_type, help_text, train_defaults) in COMMANDS.items():
         sub = commands.add_parser(name, help=help_text, description=help_text)
         add_config_arguments(sub, run_type)
-        add_config_arguments(sub.add_argument_group("training"), TrainConfig, train_defaults)
+        add_config_arguments(sub.add_argument_group("training"), TrainConfig, train_defaults,
+                             exclude=CURVE_TRAIN_FIELDS if name == "adaptation-curve" else ())
     rollout = commands.add_parser("rollout", help="GIF of real vs predicted frames for a dataset clip")
     add_config_arguments(rollout, RolloutRun)
     evaluate = commands.add_parser("evaluate", help="per-step PSNR/SSIM of open-loop rollouts on held-out demos "
@@ -86,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         run_type = COMMANDS[args.command][0]
         run, train = config_from_arguments(run_type, args), config_from_arguments(TrainConfig, args)
+        if args.command == "adaptation-curve":
+            print(curves.format_curve(curves.adaptation_curve(run, train)))
+            print(f"wrote {run.out}/curve.json and curve.png")
+            return 0
         recipe = {"train-lam": recipes.train_lam, "train-wm": recipes.train_world_model,
                   "adapt": recipes.adapt}[args.command]
         history = recipe(run, train)

@@ -53,6 +53,39 @@ def per_step_scores(predicted: torch.Tensor, real: torch.Tensor) -> dict[str, li
 
 
 @torch.no_grad()
+def rollout_scores(model, frames: torch.Tensor, actions: torch.Tensor, context: int, sampling_steps: int = 0,
+                   seed: int = 0) -> dict:
+    """An adapted model's open-loop rollouts over the demos' own actions: per-step PSNR / SSIM against the real
+    frames, and (more than one demo) the same rollout driven by the next demo's actions, with the action ΔPSNR.
+    frames (D, context + N, H, W, 3) uint8, actions (D, N, A) with actions[:, i] leading to frame context + i."""
+    real = frames[:, context:].float() / 255.0
+    predicted = model.rollout(frames[:, :context], actions, sampling_steps or None,
+                              torch.Generator().manual_seed(seed)).clamp(0, 1)
+    scores = per_step_scores(predicted, real)
+    if len(frames) > 1:  # each demo driven by the next one's actions, the sampler's noise the same
+        other = model.rollout(frames[:, :context], actions.roll(1, dims=0), sampling_steps or None,
+                              torch.Generator().manual_seed(seed)).clamp(0, 1)
+        scores["psnr_other_actions_db"] = per_step_scores(other, real)["psnr_db"]
+        scores["delta_psnr_db"] = float(np.mean(scores["psnr_db"]) - np.mean(scores["psnr_other_actions_db"]))
+    return scores
+
+
+def held_out_demos(data: tuple[str, ...], env_id: str, demos: int, needed: int, with_actions: bool = True):
+    """Up to ``demos`` validation demos with at least ``needed`` frames: frames (D, needed, H, W, 3) uint8 and
+    their actions (D, needed - 1, A), or None."""
+    trajectories = load_trajectories(data, "valid", env_id=env_id or None)
+    chosen = [i for i, frames in enumerate(trajectories.frames) if len(frames) >= needed][:demos]
+    if not chosen:
+        raise DataError(f"no validation demo has {needed} frames")
+    frames = torch.as_tensor(np.stack([trajectories.frames[i][:needed] for i in chosen]))
+    if trajectories.actions is None:
+        if with_actions:
+            raise DataError("the validation demos carry no actions of one size; a rollout needs them")
+        return frames, None
+    return frames, torch.as_tensor(np.stack([trajectories.actions[i][:needed - 1] for i in chosen]))
+
+
+@torch.no_grad()
 def evaluate(run: EvaluateRun) -> dict:
     if not run.checkpoints:
         raise ValueError("checkpoints: give at least one checkpoint")
@@ -98,15 +131,8 @@ def evaluate(run: EvaluateRun) -> dict:
         if actions.shape[2] != model.adapter.config.action_dim:
             raise ValueError(f"{path} takes {model.adapter.config.action_dim}-D actions; the data has "
                              f"{actions.shape[2]}-D ones")
-        predicted = model.rollout(frames[:, :run.context], actions, run.sampling_steps or None,
-                                  torch.Generator().manual_seed(run.seed)).clamp(0, 1)
-        scores = per_step_scores(predicted, real)
-        if len(chosen) > 1:  # each demo driven by the next one's actions, the sampler's noise the same
-            other = model.rollout(frames[:, :run.context], actions.roll(1, dims=0), run.sampling_steps or None,
-                                  torch.Generator().manual_seed(run.seed)).clamp(0, 1)
-            scores["psnr_other_actions_db"] = per_step_scores(other, real)["psnr_db"]
-            scores["delta_psnr_db"] = float(np.mean(scores["psnr_db"]) - np.mean(scores["psnr_other_actions_db"]))
-        results["models"][label(path)] = scores
+        results["models"][label(path)] = rollout_scores(model, frames, actions, run.context, run.sampling_steps,
+                                                        run.seed)
     if run.out:
         os.makedirs(os.path.dirname(os.path.abspath(run.out)) or ".", exist_ok=True)
         tmp = run.out + ".tmp"

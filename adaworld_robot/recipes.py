@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import asdict, dataclass, field
+from typing import Callable
 
 import numpy as np
 import torch
@@ -131,7 +132,9 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
 
 
 # --- adaptation --------------------------------------------------------------------------------------------------
-def adapt(run: AdaptRun, train: TrainConfig) -> list[dict]:
+def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldModel, Callable, dict]:
+    """The adapted model before finetuning (AdaWorld: its MLP fitted on inferred latents; the twin: a fresh MLP),
+    the batch sampler of the robot data, and the checkpoint record."""
     trajectories = load_trajectories(run.data, "train", env_id=run.env_id or None, limit=_limit(run.limit_demos),
                                      shard=Distributed.from_environment().shard)
     if trajectories.actions is None:
@@ -156,10 +159,16 @@ def adapt(run: AdaptRun, train: TrainConfig) -> list[dict]:
               "action_condition": base["action_condition"], "base": run.world_model, "data": list(run.data),
               "env_id": run.env_id or sorted(set(trajectories.env_ids)), "adapter_fit_mse": fitted_mse,
               "train": train_config_record(train)}
-    trainer = Trainer(run.out, model, lambda rng, b: {k: v for k, v in sampler.sample(rng, b).items()
-                                                      if k in ("frames", "actions")},
-                      train, record, parameter_groups=model.parameter_groups(train.learning_rate,
-                                                                              run.pretrained_lr_scale))
+
+    def sample(rng, batch):
+        return {k: v for k, v in sampler.sample(rng, batch).items() if k in ("frames", "actions")}
+    return model, sample, record
+
+
+def adapt(run: AdaptRun, train: TrainConfig) -> list[dict]:
+    model, sample, record = adaptation_setup(run, train)
+    trainer = Trainer(run.out, model, sample, train, record,
+                      parameter_groups=model.parameter_groups(train.learning_rate, run.pretrained_lr_scale))
     return trainer.run()
 
 
