@@ -38,8 +38,10 @@ class CurveRun:
 
 
 def curve_label(path: str) -> str:
+    from adaworld_robot.evaluation import CONDITION_NAMES
+
     condition = checkpoints.read_config(path).get("action_condition")
-    return f"{'AdaWorld' if condition == 'latent' else 'action-agnostic'} ({os.path.basename(os.path.normpath(path))})"
+    return f"{CONDITION_NAMES.get(condition, condition)} ({os.path.basename(os.path.normpath(path))})"
 
 
 def adaptation_curve(run: CurveRun, train: TrainConfig) -> dict:

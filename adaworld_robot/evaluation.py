@@ -34,13 +34,16 @@ class EvaluateRun:
     out: str = field(default="", metadata={"help": "write the results as JSON here too"})
 
 
+CONDITION_NAMES = {"latent": "adaworld", "flow": "optical-flow", "zeros": "action-agnostic"}
+
+
 def label(path: str) -> str:
     config = checkpoints.read_config(path)
     where = os.path.normpath(path)
     name = os.path.join(os.path.basename(os.path.dirname(where)), os.path.basename(where)) \
         if os.path.basename(where).startswith("step_") else os.path.basename(where)
     if config.get("kind") in ("adapted_world_model", "world_model"):
-        return f"{'adaworld' if config.get('action_condition') == 'latent' else 'action-agnostic'} ({name})"
+        return f"{CONDITION_NAMES.get(config.get('action_condition'), 'action-agnostic')} ({name})"
     return f"{config.get('kind')} ({name})"
 
 

@@ -12,6 +12,7 @@ from adaworld_robot import checkpoints, loading
 from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig, fit_adapter
 from adaworld_robot.data import ClipSampler, DataError, Trajectories, load_trajectories
 from adaworld_robot.distributed import Distributed
+from adaworld_robot.flow import FLOW_DIM, infer_flow_conditions
 from adaworld_robot.lam import LAMConfig, LatentActionModel
 from adaworld_robot.metrics import psnr
 from adaworld_robot.train import Trainer, TrainConfig, train_config_record
@@ -30,12 +31,17 @@ class LAMRun:
     limit_demos: int = field(default=0, metadata={"help": "use at most this many demos (0: all)"})
 
 
+CONDITIONS = ("latent", "flow", "zeros")  # LAM latent actions (AdaWorld), optical flow, none (action-agnostic)
+
+
 @dataclass
 class WorldModelRun:
     data: tuple[str, ...] = field(default=(), metadata={"help": "dataset HDF5 files (action-free video)"})
     lam: str = field(default="", metadata={"help": "LAM checkpoint whose encoder labels the video with latent actions"})
     out: str = field(default="runs/world_model", metadata={"help": "run folder"})
-    action_agnostic: bool = field(default=False, metadata={"help": "zeros as the action condition (the baseline)"})
+    action_agnostic: bool = field(default=False, metadata={"help": "zeros as the action condition (the baseline); "
+                                                                  "the same as --condition zeros"})
+    condition: str = field(default="latent", metadata={"help": f"the action condition: {', '.join(CONDITIONS)}"})
     backbone: str = field(default="stacked", metadata={"help": "stacked or spatiotemporal"})
     dim: int = field(default=128, metadata={"help": "transformer width"})
     blocks: int = field(default=6, metadata={"help": "transformer blocks"})
@@ -114,17 +120,23 @@ def _world_model_sampler(sampler: ClipSampler, latents: list[np.ndarray] | None,
 def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
     trajectories = load_trajectories(run.data, "train", limit=_limit(run.limit_demos),
                                      shard=Distributed.from_environment().shard)
+    condition = "zeros" if run.action_agnostic else run.condition
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition: unknown {condition!r}; valid choices: {', '.join(CONDITIONS)}")
     torch.manual_seed(train.seed)
-    config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
-                              memory=run.memory)
-    latents = None
-    if not run.action_agnostic:
+    latents, action_dim = None, WorldModelConfig.action_dim  # zeros of the latent interface's size
+    if condition == "latent":
         if not run.lam:
             raise ValueError("lam: a LAM checkpoint is needed to label the video (or pass --action-agnostic)")
-        latents = infer_latent_actions(loading.load(run.lam, expect="lam"), trajectories)
+        lam = loading.load(run.lam, expect="lam")
+        latents, action_dim = infer_latent_actions(lam, trajectories), lam.config.latent_dim
+    elif condition == "flow":
+        latents, action_dim = infer_flow_conditions(trajectories.frames), FLOW_DIM
+    config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
+                              memory=run.memory, action_dim=action_dim)
     sampler = ClipSampler(trajectories, length=config.memory + 1)
     record = {"kind": "world_model", "model": asdict(config), "data": list(run.data),
-              "action_condition": "zeros" if run.action_agnostic else "latent", "lam": run.lam or None,
+              "action_condition": condition, "lam": run.lam if condition == "latent" else None,
               "train": train_config_record(train)}
     trainer = Trainer(run.out, WorldModel(config), _world_model_sampler(sampler, latents, config.action_dim), train,
                       record)
@@ -133,8 +145,8 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
 
 # --- adaptation --------------------------------------------------------------------------------------------------
 def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldModel, Callable, dict]:
-    """The adapted model before finetuning (AdaWorld: its MLP fitted on inferred latents; the twin: a fresh MLP),
-    the batch sampler of the robot data, and the checkpoint record."""
+    """The adapted model before finetuning (AdaWorld: its MLP fitted on inferred latents; a flow-conditioned model:
+    on inferred flow; the twin: a fresh MLP), the batch sampler of the robot data, and the checkpoint record."""
     trajectories = load_trajectories(run.data, "train", env_id=run.env_id or None, limit=_limit(run.limit_demos),
                                      shard=Distributed.from_environment().shard)
     if trajectories.actions is None:
@@ -146,10 +158,13 @@ def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldMod
     adapter = ActionAdapter(AdapterConfig(action_dim=trajectories.action_dim,
                                           latent_dim=world_model.config.action_dim))
     fitted_mse = None
-    if base["action_condition"] == "latent":
-        if not run.lam:
+    if base["action_condition"] in ("latent", "flow"):  # fit the MLP onto the condition pretraining used
+        if base["action_condition"] == "flow":
+            latents = np.concatenate(infer_flow_conditions(trajectories.frames))
+        elif not run.lam:
             raise ValueError("lam: AdaWorld adaptation fits the adapter on inferred latent actions; give --lam")
-        latents = np.concatenate(infer_latent_actions(loading.load(run.lam, expect="lam"), trajectories))
+        else:
+            latents = np.concatenate(infer_latent_actions(loading.load(run.lam, expect="lam"), trajectories))
         actions = np.concatenate(trajectories.actions)
         fitted_mse = fit_adapter(adapter, torch.as_tensor(actions), torch.as_tensor(latents),
                                  steps=run.adapter_fit_steps, generator=torch.Generator().manual_seed(train.seed))

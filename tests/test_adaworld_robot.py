@@ -226,3 +226,26 @@ def test_fit_adapter_regresses_latents_and_discrete_init_averages():
     values = torch.tensor([[1.0] * 32, [3.0] * 32, [5.0] * 32])
     fit_adapter(discrete, ids, values)
     torch.testing.assert_close(discrete(torch.tensor([0, 1])), torch.tensor([[2.0] * 32, [5.0] * 32]))
+
+
+def test_optical_flow_conditions_a_world_model_and_its_adapter_is_fitted_onto_it(video, tmp_path):
+    """The paper's flow condition: 16×16 cell means of Farnebäck flow (512-d) in place of the latent action."""
+    from adaworld_robot.flow import FLOW_DIM, flow_condition
+
+    still = np.full((64, 64, 3), 60, np.uint8)
+    moved = still.copy()
+    still[20:28, 20:28], moved[20:28, 23:31] = 255, 255  # the square 3 px to the right
+    cells = flow_condition(still, moved).reshape(16, 16, 2)
+    assert cells.shape[0] * cells.shape[1] * 2 == FLOW_DIM
+    assert abs(cells[5, 5, 0] - 3.0) < 0.2 and abs(cells[5, 5, 1]) < 0.2 and abs(cells[12, 12]).max() < 0.01
+    wm_out, adapted_out = str(tmp_path / "wm"), str(tmp_path / "adapted")
+    tiny = ["--steps", "3", "--batch-size", "4", "--dim", "32", "--blocks", "1", "--memory", "2", "--precision",
+            "fp32", "--no-progress", "--warmup-steps", "1"]
+    assert adaworld_main(["train-wm", "--data", video, "--condition", "flow", "--out", wm_out, *tiny]) == 0
+    assert loading.load(wm_out, expect="world_model").config.action_dim == FLOW_DIM
+    assert adaworld_main(["adapt", "--data", video, "--world-model", wm_out, "--out", adapted_out, "--steps", "2",
+                          "--batch-size", "4", "--adapter-fit-steps", "20", "--precision", "fp32", "--no-progress"]) == 0
+    record = checkpoints.read_config(adapted_out)
+    assert record["action_condition"] == "flow" and record["adapter_fit_mse"] is not None
+    assert adaworld_main(["train-wm", "--data", video, "--condition", "pixels", "--out", str(tmp_path / "x"),
+                          *tiny]) == 2

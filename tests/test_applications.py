@@ -87,6 +87,6 @@ def test_the_adaptation_curve_scores_each_step_per_model_and_resumes(trained, tm
     assert adaworld_main(arguments) == 0
     curve = json.loads((tmp_path / "curve" / "curve.json").read_text())
     assert len(curve["models"]) == 2 and all(set(points) == {"0", "4", "8"} for points in curve["models"].values())
-    assert (tmp_path / "curve" / "curve.png").stat().st_size > 0 and "AdaWorld" in capsys.readouterr().out
+    assert (tmp_path / "curve" / "curve.png").stat().st_size > 0 and "adaworld" in capsys.readouterr().out
     assert adaworld_main(arguments) == 0  # again: the finished runs resume and score the same
     assert json.loads((tmp_path / "curve" / "curve.json").read_text())["models"] == curve["models"]

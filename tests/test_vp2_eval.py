@@ -167,10 +167,16 @@ def test_a_checkpoint_for_another_action_space_is_refused(tmp_path):
 
     model_config = WorldModelConfig(dim=32, blocks=1, heads=2, memory=2)
     network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=4)))
-    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(4))}
+    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(4)),
+              "action_condition": "latent"}
     checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
     with pytest.raises(ValueError, match="adapted to 4-D actions; this task's actions are 5-D"):
         run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "run"), suite=(PUSH_RED,), seeds=(1,),
+                      out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
+    # the model name labels the records: a checkpoint of another pretraining condition is refused
+    checkpoints.save(str(tmp_path / "twin"), 1, {**config, "action_condition": "zeros"}, network.state_dict())
+    with pytest.raises(ValueError, match="is an action-agnostic model .* use --model action-agnostic"):
+        run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "twin"), suite=(PUSH_RED,), seeds=(1,),
                       out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
 
 

@@ -14,8 +14,9 @@ from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, epi
                               stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
 
-BUILTIN_MODELS = ("simulator", "random", "adaworld", "action-agnostic")
-LEARNED_MODELS = ("adaworld", "action-agnostic")
+BUILTIN_MODELS = ("simulator", "random", "adaworld", "action-agnostic", "optical-flow")
+# the learned models, by the condition their world model was pretrained on (the checkpoint's action_condition)
+LEARNED_MODELS = {"adaworld": "latent", "action-agnostic": "zeros", "optical-flow": "flow"}
 PLANNERS = ("mppi", "cem")
 COSTS = ("protocol", "pixel_sse")
 # A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
@@ -71,6 +72,17 @@ def checkpoint_for(config: RunConfig, task: str) -> str:
     if not os.path.exists(path):
         raise ValueError(f"checkpoint folder {config.checkpoint!r} has no {family}/ for {task}")
     return path
+
+
+def check_condition(model: str, path: str) -> None:
+    """The model name labels every record: refuse a checkpoint pretrained on another condition."""
+    from adaworld_robot import checkpoints
+
+    condition = checkpoints.read_config(path).get("action_condition")
+    if condition != LEARNED_MODELS[model]:
+        named = next((name for name, c in LEARNED_MODELS.items() if c == condition), condition)
+        raise ValueError(f"checkpoint {path} is an {named} model (action_condition {condition!r}), not {model}; "
+                         f"use --model {named}")
 
 
 def checkpoint_hash(path: str) -> str:
@@ -129,6 +141,7 @@ class TaskModel:
             from vp2_eval.models import WorldModelPlanningModel
 
             path = checkpoint_for(config, task)
+            check_condition(config.model, path)
             self.checkpoint_hash = checkpoint_hash(path)
             self.model = WorldModelPlanningModel(path, action_dim, threads=config.workers or None,
                                                  sampling_steps=config.sampling_steps or None)
