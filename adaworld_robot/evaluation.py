@@ -1,9 +1,11 @@
 """``adaworld-robot evaluate``: how well checkpoints predict held-out video.
 
-Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions (pretrained
-action-agnostic ones: with their zero condition), PSNR and SSIM per predicted step, beside the copy-last-frame baseline (predicting that nothing moves), and their action controllability: the same
-rollout driven by another demo's actions, and ΔPSNR = PSNR with the demo's own actions minus with the other's (what a
-planner needs: a model that ignores its actions scores 0 however sharp its frames). LAM checkpoints: ΔPSNR
+Adapted world models: open-loop rollouts from ``context`` real frames over the demo's own raw actions, PSNR and SSIM
+per predicted step, beside the copy-last-frame baseline (predicting that nothing moves), and their action
+controllability: the same rollout driven by another demo's actions, and ΔPSNR = PSNR with the demo's own actions minus
+with the other's (what a planner needs: a model that ignores its actions scores 0 however sharp its frames).
+Pretrained world models: the action-agnostic twin on its zero condition; latent-action (``--lam``) and flow ones on the
+conditions read from the demos themselves, the most an adapter could give them. LAM checkpoints: ΔPSNR
 controllability (decoder PSNR with each pair's own latent action minus with another pair's).
 """
 from __future__ import annotations
@@ -31,6 +33,8 @@ class EvaluateRun:
     horizon: int = field(default=10, metadata={"help": "frames predicted open loop"})
     sampling_steps: int = field(default=0, metadata={"help": "denoising steps (0: the model's default)"})
     seed: int = field(default=0, metadata={"help": "seed of the sampler's noise"})
+    lam: str = field(default="", metadata={"help": "LAM checkpoint: pretrained latent-action world models roll out "
+                                                  "on the latent actions it reads from the demos"})
     out: str = field(default="", metadata={"help": "write the results as JSON here too"})
 
 
@@ -119,14 +123,26 @@ def evaluate(run: EvaluateRun) -> dict:
             results["models"][label(path)] = {k: float(np.mean([s[k] for s in scores])) for k in scores[0]}
             continue
         model = loading.load(path, expect=("adapted_world_model", "world_model"))
-        if kind == "world_model":  # a pretrained one: only the action-agnostic kind can be driven without labels
-            if config.get("action_condition") != "zeros":
-                raise ValueError(f"{path}: a latent-action world model needs latent actions; evaluate its adapted "
-                                 "checkpoint instead")
-            zeros = torch.zeros(len(chosen), run.horizon, model.config.action_dim)
-            predicted = model.rollout(frames[:, :run.context], zeros, run.sampling_steps or None,
-                                      torch.Generator().manual_seed(run.seed)).clamp(0, 1)
-            results["models"][label(path)] = per_step_scores(predicted, real)
+        if kind == "world_model":  # pretrained: the twin on its zeros, the others on conditions read from the video
+            condition = config.get("action_condition")
+            if condition == "zeros":
+                zeros = torch.zeros(len(chosen), run.horizon, model.config.action_dim)
+                predicted = model.rollout(frames[:, :run.context], zeros, run.sampling_steps or None,
+                                          torch.Generator().manual_seed(run.seed)).clamp(0, 1)
+                results["models"][label(path)] = per_step_scores(predicted, real)
+                continue
+            if condition == "flow":
+                from adaworld_robot.flow import infer_flow_conditions
+
+                read = torch.as_tensor(np.stack(infer_flow_conditions(list(frames.numpy()))))
+            elif not run.lam:
+                raise ValueError(f"{path}: a latent-action world model rolls out on the demos' latent actions; give "
+                                 "--lam (or evaluate its adapted checkpoint)")
+            else:
+                read = loading.load(run.lam, expect="lam").infer(frames)
+            # the upper bound of adaptation: the conditions the video itself gives, and another demo's
+            results["models"][label(path)] = rollout_scores(model, frames, read[:, run.context - 1:], run.context,
+                                                            run.sampling_steps, run.seed)
             continue
         if trajectories.actions is None:
             raise DataError("evaluate: the validation demos carry no actions of one size; a rollout needs them")

@@ -90,3 +90,13 @@ def test_the_adaptation_curve_scores_each_step_per_model_and_resumes(trained, tm
     assert (tmp_path / "curve" / "curve.png").stat().st_size > 0 and "adaworld" in capsys.readouterr().out
     assert adaworld_main(arguments) == 0  # again: the finished runs resume and score the same
     assert json.loads((tmp_path / "curve" / "curve.json").read_text())["models"] == curve["models"]
+
+
+def test_a_pretrained_latent_action_model_is_evaluated_on_the_latents_its_lam_reads(trained):
+    from adaworld_robot.evaluation import EvaluateRun, evaluate
+
+    run = EvaluateRun(checkpoints=(trained["wm"],), data=(trained["video"],), horizon=3, lam=trained["lam"])
+    (scores,) = evaluate(run)["models"].values()
+    assert len(scores["psnr_db"]) == 3 and "delta_psnr_db" in scores
+    with pytest.raises(ValueError, match="give --lam"):
+        evaluate(EvaluateRun(checkpoints=(trained["wm"],), data=(trained["video"],), horizon=3))
