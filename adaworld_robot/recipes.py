@@ -58,6 +58,9 @@ class AdaptRun:
     out: str = field(default="runs/adapted", metadata={"help": "run folder"})
     env_id: str = field(default="", metadata={"help": "only demos of this env (default: all in the files)"})
     adapter_fit_steps: int = field(default=500, metadata={"help": "steps fitting the MLP before finetuning"})
+    # the fit needs pairs, not every demo: reading latents costs ~0.4 s a demo on one core (a 5,000-demo set: 35 min)
+    adapter_fit_demos: int = field(default=400, metadata={
+        "help": "training demos (a seeded random subset) whose conditions the MLP is fitted on (0: all)"})
     pretrained_lr_scale: float = field(default=0.1, metadata={"help": "learning-rate factor of pretrained weights"})
     limit_demos: int = field(default=0, metadata={"help": "use at most this many demos (0: all)"})
 
@@ -159,13 +162,17 @@ def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldMod
                                           latent_dim=world_model.config.action_dim))
     fitted_mse = None
     if base["action_condition"] in ("latent", "flow"):  # fit the MLP onto the condition pretraining used
+        count = len(trajectories.frames)
+        chosen = np.sort(np.random.default_rng(train.seed).permutation(count)[:run.adapter_fit_demos or count])
+        fit = Trajectories([trajectories.frames[i] for i in chosen], [trajectories.actions[i] for i in chosen],
+                           [trajectories.env_ids[i] for i in chosen], [trajectories.sources[i] for i in chosen])
         if base["action_condition"] == "flow":
-            latents = np.concatenate(infer_flow_conditions(trajectories.frames))
+            latents = np.concatenate(infer_flow_conditions(fit.frames))
         elif not run.lam:
             raise ValueError("lam: AdaWorld adaptation fits the adapter on inferred latent actions; give --lam")
         else:
-            latents = np.concatenate(infer_latent_actions(loading.load(run.lam, expect="lam"), trajectories))
-        actions = np.concatenate(trajectories.actions)
+            latents = np.concatenate(infer_latent_actions(loading.load(run.lam, expect="lam"), fit))
+        actions = np.concatenate(fit.actions)
         fitted_mse = fit_adapter(adapter, torch.as_tensor(actions), torch.as_tensor(latents),
                                  steps=run.adapter_fit_steps, generator=torch.Generator().manual_seed(train.seed))
     model = AdaptedWorldModel(world_model.train(), adapter)
