@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Installs everything the project needs on a fresh Debian machine, then returns fast when nothing changed:
-# the GL libraries for headless MuJoCo rendering (EGL and OSMesa), a virtual environment in .venv, the package.
+# the GL libraries for headless MuJoCo rendering (EGL and OSMesa) and chromium, a virtual environment in .venv,
+# the package.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-GL_PACKAGES="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6"
-missing=$(dpkg-query -W -f='${Package} ${Status}\n' $GL_PACKAGES 2>/dev/null | awk '$NF!="installed"{print $1}' || true)
-installed_count=$(dpkg-query -W -f='${Status}\n' $GL_PACKAGES 2>/dev/null | grep -c " installed" || true)
-if [ "$installed_count" -lt 5 ]; then
-  echo "setup: installing GL libraries: $GL_PACKAGES"
+# chromium: headless, it opens vp2-eval's HTML report in the tests (every image must load)
+SYSTEM_PACKAGES="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 chromium"
+installed_count=$(dpkg-query -W -f='${Status}\n' $SYSTEM_PACKAGES 2>/dev/null | grep -c " installed" || true)
+if [ "$installed_count" -lt 6 ]; then
+  echo "setup: installing system packages: $SYSTEM_PACKAGES"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $GL_PACKAGES >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $SYSTEM_PACKAGES >/dev/null
 fi
 
 VENV=.venv

@@ -278,3 +278,28 @@ def test_the_simulator_oracle_solves_a_robosuite_push_instance(tmp_path):
     written = run(RunConfig(model="simulator", suite=("vp2/RobosuitePush-v1",), instances=(ORACLE_INSTANCE,),
                             seeds=(1,), workers=2, out=str(tmp_path / "r.jsonl"), progress=False))
     assert written[0]["success"], f"best score {written[0]['best_score']:.3f} m (success < 0.05 m)"
+
+
+def test_the_report_is_one_page_whose_every_image_loads_in_headless_chromium(tmp_path):
+    """vp2-eval run keeps each task's best and worst episode as GIFs beside its results file; the report inlines
+    them with the table and chart. Headless Chromium (Debian's chromium, installed by scripts/setup.sh) opens the
+    page, whose own script counts the images that loaded."""
+    import shutil
+
+    from vp2_eval.extremes import episodes_folder
+    from vp2_eval.report import ReportConfig, build_report
+
+    results = tmp_path / "results"
+    results.mkdir()
+    out = str(results / "random.jsonl")
+    run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=2, seeds=(1,), out=out, progress=False))
+    index = json.load(open(os.path.join(episodes_folder(out), "index.json")))
+    kept = index[PUSH_RED]
+    assert (kept["best"]["success"], -kept["best"]["best_score"]) >= (kept["worst"]["success"],
+                                                                     -kept["worst"]["best_score"])
+    page = build_report(ReportConfig(results=str(results), out=str(tmp_path / "report.html")))
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert chromium, "chromium is missing: scripts/setup.sh installs Debian's chromium package"
+    dom = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", f"file://{page}"],
+                         capture_output=True, text=True, timeout=120).stdout
+    assert "images loaded: 3 of 3" in dom  # the bar chart and the two GIFs

@@ -22,6 +22,11 @@ def main(argv: list[str] | None = None) -> int:
     add_config_arguments(commands.add_parser("table", help="success tables from results files",
                                              description=TableConfig.__doc__), TableConfig, positional=("results",))
     from vp2_eval.classifier import TrainClassifierConfig
+    from vp2_eval.report import ReportConfig, build_report
+
+    add_config_arguments(commands.add_parser("report", help="one self-contained HTML page: tables, chart, best and "
+                                             "worst episodes", description=ReportConfig.__doc__), ReportConfig,
+                         positional=("results",))
 
     add_config_arguments(commands.add_parser("train-classifier", help="train a RoboDesk task's success classifier",
                                              description=TrainClassifierConfig.__doc__), TrainClassifierConfig)
@@ -35,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
             text, paths = write_table(config_from_arguments(TableConfig, args))
             print(text)
             print("wrote " + ", ".join(paths))
+        elif args.command == "report":
+            print(f"wrote {build_report(config_from_arguments(ReportConfig, args))}")
         elif args.command == "train-classifier":
             from vp2_eval.classifier import train_classifier
 

@@ -52,6 +52,9 @@ class RunConfig:
     tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
     out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
     gif: str = field(default="", metadata={"help": "folder for a GIF per episode: executed | predicted | goal"})
+    extremes: bool = field(default=True, metadata={
+        "help": "keep GIFs of each task's best and worst episode beside the results file (<out>.episodes/), for "
+                "vp2-eval report"})
     stop_at_success: bool = field(default=False, metadata={
         "help": "end each episode at its first solved state: the same success (it counts at any step), less time; "
                 "the final score is then that state's"})
@@ -310,6 +313,9 @@ def run(config: RunConfig) -> list[dict]:
     bar = tqdm(total=total, initial=total - len(todo), desc=f"vp2-eval {config.model}", unit="episode",
                disable=not config.progress, mininterval=1.0)
     contexts = TaskContexts(config, existing)
+    from vp2_eval.extremes import ExtremeEpisodes
+
+    extremes = ExtremeEpisodes(config.out) if config.extremes else None
     if config.backend == "ray":  # each Ray worker simulates its episodes in its own process
         ray_config = replace(config, workers=1)
         episodes = ((item[:3], outcome) for item, outcome in parallel.imap_unordered(
@@ -328,6 +334,8 @@ def run(config: RunConfig) -> list[dict]:
             if config.gif and result.executed:  # an episode that diverged at once has no frames
                 name = f"{task.split('/')[-1]}_i{instance.index:03d}_s{seed}.gif"
                 write_episode_gif(os.path.join(config.gif, name), result, instance.goal_image)
+            if extremes is not None:
+                extremes.update(record, result, instance.goal_image)
             successes.append(record["success"])
             bar.set_postfix(success_pct=f"{100.0 * np.mean(successes):.1f}")
             bar.update(1)

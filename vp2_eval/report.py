@@ -1,0 +1,137 @@
+"""``vp2-eval report results/ --out report.html``: one self-contained page (images inline as data URIs, nothing
+fetched) with the success table, the bar chart and, per task and model, the GIFs of its best and worst episode
+(executed | predicted | goal) that ``vp2-eval run`` keeps beside each results file.
+
+The page checks its own images once loaded and writes the count into ``#image-check`` (the test reads it through
+headless Chromium), so a broken image is a visible line, not a silent gap.
+"""
+from __future__ import annotations
+
+import base64
+import glob
+import html
+import io
+import json
+import os
+from dataclasses import dataclass, field
+
+from vp2_eval.extremes import episodes_folder, gif_name
+from vp2_eval.results import ResultsError, read_records
+from vp2_eval.tables import TableConfig, bar_chart, build_table, short_task
+
+ORACLE_FILE = "oracle.jsonl"
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """Write one self-contained HTML page of a results folder: tables, bar chart, best and worst episodes."""
+
+    results: str = field(default="results", metadata={"help": "folder of results files (*.jsonl)"})
+    normalize_by: str = field(default="", metadata={
+        "help": f"the oracle's results file (default: {ORACLE_FILE} in the folder, when there)"})
+    out: str = field(default="report.html", metadata={"help": "the HTML file to write"})
+
+
+def data_uri(path_or_bytes, mime: str) -> str:
+    data = path_or_bytes if isinstance(path_or_bytes, bytes) else open(path_or_bytes, "rb").read()
+    return f"data:{mime};base64,{base64.b64encode(data).decode()}"
+
+
+def _table_html(table: dict) -> str:
+    tasks, normalized = table["tasks"], bool(table["normalized_by"])
+    head = "".join(f"<th>{html.escape(short_task(t))}</th>" for t in tasks)
+    rows = []
+    for name, model in table["models"].items():
+        cells = []
+        for task in tasks:
+            s = model["tasks"].get(task)
+            cells.append(f"<td>{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}<br><small>{s['episodes']} episodes"
+                         "</small></td>" if s else "<td>-</td>")
+        aggregate = model["normalized_aggregate"]
+        extra = f"<td>{'-' if aggregate is None else f'{aggregate:.2f}'}</td>" if normalized else ""
+        rows.append(f"<tr><th>{html.escape(name)}</th>{''.join(cells)}<td>{model['mean_success_pct']:.2f}</td>"
+                    f"{extra}</tr>")
+    extra_head = "<th>aggregate (normalized)</th>" if normalized else ""
+    return (f"<table><tr><th>model</th>{head}<th>mean success %</th>{extra_head}</tr>{''.join(rows)}</table>"
+            "<p><small>success % per task: mean ± standard error over seeds</small></p>")
+
+
+def _episodes_html(results_files: list[str], tasks: list[str]) -> str:
+    sections = []
+    for path in results_files:
+        records = read_records(path)
+        model = records[0]["model"] if records else os.path.basename(path)
+        folder = episodes_folder(path)
+        index_path = os.path.join(folder, "index.json")
+        index = json.load(open(index_path)) if os.path.exists(index_path) else {}
+        cells = []
+        for task in tasks:
+            for which in ("best", "worst"):
+                gif = os.path.join(folder, gif_name(task, which))
+                shown = index.get(task, {}).get(which)
+                if shown is None or not os.path.exists(gif):
+                    continue
+                caption = (f"{short_task(task)}, {which}: instance {shown['instance']} seed {shown['seed']}, "
+                           f"{'solved' if shown['success'] else 'unsolved'}, best score {shown['best_score']:.3f}")
+                cells.append(f"<figure><img src=\"{data_uri(gif, 'image/gif')}\" alt=\"{html.escape(caption)}\">"
+                             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+        body = "".join(cells) or ("<p>no episode GIFs kept for this run (they are written by <code>vp2-eval run"
+                                  "</code> beside its results file)</p>")
+        sections.append(f"<h3>{html.escape(model)} <small>({html.escape(os.path.basename(path))})</small></h3>"
+                        f"<div class=\"episodes\">{body}</div>")
+    return "".join(sections)
+
+
+CHECK_SCRIPT = """<script>
+window.addEventListener('load', function () {
+  var images = Array.prototype.slice.call(document.images);
+  var loaded = images.filter(function (i) { return i.complete && i.naturalWidth > 0; }).length;
+  document.getElementById('image-check').textContent = 'images loaded: ' + loaded + ' of ' + images.length;
+});
+</script>"""
+
+STYLE = """<style>
+body { font-family: sans-serif; margin: 2em; }
+table { border-collapse: collapse; } td, th { border: 1px solid #ccc; padding: 4px 8px; text-align: center; }
+figure { display: inline-block; margin: 0.5em; } figcaption { font-size: 0.8em; max-width: 384px; }
+</style>"""
+
+
+def build_report(config: ReportConfig) -> str:
+    from sim_envs.cli import write_atomically
+
+    files = sorted(glob.glob(os.path.join(config.results, "*.jsonl")))
+    if not files:
+        raise ValueError(f"results: no *.jsonl results files in {config.results!r}")
+    oracle = config.normalize_by or os.path.join(config.results, ORACLE_FILE)
+    if not os.path.exists(oracle):
+        if config.normalize_by:
+            raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
+        oracle = ""
+    note = f"normalized by {html.escape(oracle)}" if oracle else "no oracle results: not normalized"
+    try:
+        table = build_table(TableConfig(results=tuple(files), normalize_by=oracle))
+    except ResultsError as refused:  # e.g. a run on other instances than the oracle's: show it, unnormalized
+        table = build_table(TableConfig(results=tuple(files)))
+        note = f"not normalized: {html.escape(str(refused))}"
+    chart = io.BytesIO()
+    chart_path = config.out + ".chart.png"
+    bar_chart(table, chart_path)
+    with open(chart_path, "rb") as f:
+        chart.write(f.read())
+    os.unlink(chart_path)
+    page = (f"<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>vp2-eval report</title>{STYLE}</head><body>"
+            f"<h1>VP² results</h1><p>{len(files)} results files in {html.escape(config.results)}; {note}</p>"
+            f"<p id=\"image-check\">images not checked</p>"
+            f"<h2>Success</h2>{_table_html(table)}"
+            f"<img src=\"{data_uri(chart.getvalue(), 'image/png')}\" alt=\"success per task and model\">"
+            f"<h2>Best and worst episodes</h2><p>each GIF: executed | predicted by the chosen plan | goal</p>"
+            f"{_episodes_html(files, table['tasks'])}{CHECK_SCRIPT}</body></html>")
+    os.makedirs(os.path.dirname(os.path.abspath(config.out)) or ".", exist_ok=True)
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as f:
+            f.write(page)
+    write_atomically(config.out, write)
+    os.chmod(config.out, 0o644)  # a page to share: readable by others, unlike the temporary file it was
+    return config.out
