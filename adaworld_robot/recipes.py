@@ -107,6 +107,32 @@ def infer_latent_actions(lam: LatentActionModel, trajectories: Trajectories, bat
     return latents
 
 
+def _file_digest(path: str) -> str:
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()[:16]
+
+
+def cached_conditions(run_dir: str, trajectories: Trajectories, source: str, compute: Callable) -> list[np.ndarray]:
+    """The per-demo conditions of a run's data, kept in the run folder: reading the pretraining corpus's latent
+    actions takes ~30 minutes on one core, and a resumed run would otherwise read them again. Recomputed when the
+    LAM's weights (``source``) or the demos differ."""
+    key = f"{source}|{'|'.join(trajectories.sources)}"
+    rank = Distributed.from_environment().rank
+    path = os.path.join(run_dir, f"conditions_rank{rank}.npz")
+    if os.path.exists(path):
+        with np.load(path) as cached:
+            if str(cached["key"]) == key:
+                return np.split(cached["values"], np.cumsum(cached["lengths"])[:-1])
+    values = compute()
+    os.makedirs(run_dir, exist_ok=True)
+    tmp = path + ".tmp.npz"
+    np.savez(tmp, key=np.array(key), values=np.concatenate(values), lengths=np.array([len(v) for v in values]))
+    os.replace(tmp, path)
+    return values
+
+
 def _world_model_sampler(sampler: ClipSampler, latents: list[np.ndarray] | None, latent_dim: int):
     def sample(rng, batch):
         clip = sampler.sample(rng, batch)
@@ -132,9 +158,13 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
         if not run.lam:
             raise ValueError("lam: a LAM checkpoint is needed to label the video (or pass --action-agnostic)")
         lam = loading.load(run.lam, expect="lam")
-        latents, action_dim = infer_latent_actions(lam, trajectories), lam.config.latent_dim
+        lam_weights = os.path.join(checkpoints.resolve(run.lam), checkpoints.EMA)
+        latents = cached_conditions(run.out, trajectories, f"latent:{_file_digest(lam_weights)}",
+                                    lambda: infer_latent_actions(lam, trajectories))
+        action_dim = lam.config.latent_dim
     elif condition == "flow":
-        latents, action_dim = infer_flow_conditions(trajectories.frames), FLOW_DIM
+        latents = cached_conditions(run.out, trajectories, "flow", lambda: infer_flow_conditions(trajectories.frames))
+        action_dim = FLOW_DIM
     config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
                               memory=run.memory, action_dim=action_dim)
     sampler = ClipSampler(trajectories, length=config.memory + 1)

@@ -100,3 +100,25 @@ def test_a_pretrained_latent_action_model_is_evaluated_on_the_latents_its_lam_re
     assert len(scores["psnr_db"]) == 3 and "delta_psnr_db" in scores
     with pytest.raises(ValueError, match="give --lam"):
         evaluate(EvaluateRun(checkpoints=(trained["wm"],), data=(trained["video"],), horizon=3))
+
+
+def test_the_conditions_a_world_model_is_trained_on_are_kept_for_its_resume(trained, tmp_path):
+    import os
+
+    import numpy as np
+
+    from adaworld_robot.data import load_trajectories
+    from adaworld_robot.recipes import cached_conditions
+
+    assert os.path.exists(os.path.join(trained["wm"], "conditions_rank0.npz"))  # written by the fixture's train-wm
+    trajectories = load_trajectories([trained["video"]], "train")
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return [np.full((len(f) - 1, 3), i, np.float32) for i, f in enumerate(trajectories.frames)]
+    first = cached_conditions(str(tmp_path), trajectories, "latent:abc", compute)
+    again = cached_conditions(str(tmp_path), trajectories, "latent:abc", compute)
+    assert len(calls) == 1 and all(np.array_equal(a, b) for a, b in zip(first, again))
+    cached_conditions(str(tmp_path), trajectories, "latent:other-weights", compute)
+    assert len(calls) == 2  # another LAM: read again

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Evaluates the committed checkpoints (AdaWorld and its action-agnostic twin, checkpoints/) and the simulator oracle
+# on the vp2 suite, then prints the success table normalized by the oracle (also written as table.md/csv,
+# eval_info.json, success.png and report.html beside the results). Every run resumes: stop it at any moment and run
+# the same command again.
+#
+#   bash scripts/evaluate.sh            the main job's subset (SUBSET below), ~1 hour on 2 cores
+#   FULL=1 bash scripts/evaluate.sh     the full protocol: every instance, seeds 1-4 (days on 2 cores; see README)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+BIN=.venv/bin
+WORKERS=${WORKERS:-2}
+if [ "${FULL:-0}" = 1 ]; then
+  OUT=${OUT:-results/full}; SUBSET="--seeds 1 2 3 4"; TASKS="--suite vp2"
+else
+  # the main job: the first instance of each task of the paper's table but the slide (800 samples a plan, 4x the
+  # others' time), one planner seed
+  OUT=${OUT:-out/main}; SUBSET="--first-instances 1 --seeds 1"
+  TASKS="--suite vp2/RobosuitePush-v1 vp2/RoboDesk-PushBlue-v1 vp2/RoboDesk-PushGreen-v1 vp2/RoboDesk-PushRed-v1 vp2/RoboDesk-UprightBlockOffTable-v1"
+fi
+# success counts at any step, so an episode may end at its first solved state: the same success, less time
+COMMON="$TASKS $SUBSET --stop-at-success --workers $WORKERS"
+$BIN/vp2-eval run --model simulator $COMMON --out $OUT/oracle.jsonl
+$BIN/vp2-eval run --model adaworld --checkpoint checkpoints/adaworld $COMMON --out $OUT/adaworld.jsonl
+$BIN/vp2-eval run --model action-agnostic --checkpoint checkpoints/action_agnostic $COMMON \
+  --out $OUT/action_agnostic.jsonl
+$BIN/vp2-eval table $OUT/oracle.jsonl $OUT/adaworld.jsonl $OUT/action_agnostic.jsonl --normalize-by $OUT/oracle.jsonl
+$BIN/vp2-eval report $OUT --out $OUT/report.html
