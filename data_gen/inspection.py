@@ -63,8 +63,28 @@ def summarize(path: str, frame_sample: int = 50) -> dict:
         }
 
 
+def summarize_task_file(path: str) -> dict:
+    """A task-set file: its env, version and instances."""
+    import h5py
+
+    from data_gen import task_sets
+
+    instances = task_sets.load_task_file(path)
+    with h5py.File(path, "r") as f:
+        attributes = {key: f.attrs[key] for key in ("task_set_version", "suite_seed", "package_version")}
+    goals = np.stack([i.goal_image for i in instances])
+    return {"file": path, "kind": "task set", "env_id": instances[0].env_id, **{k: str(v) for k, v in
+                                                                                 attributes.items()},
+            "instances": len(instances), "state_size": int(instances[0].initial_state.size),
+            "goal_image_mean_rgb": goals.reshape(-1, 3).mean(0).round(1).tolist(),
+            "size_mb": round(os.path.getsize(path) / 1e6, 3)}
+
+
 def info(config: InfoConfig) -> dict:
-    summary = summarize(config.file, config.frame_sample)
+    from data_gen import task_sets
+
+    summary = (summarize_task_file(config.file) if task_sets.is_task_file(config.file)
+               else summarize(config.file, config.frame_sample))
     width = max(len(key) for key in summary)
     for key, value in summary.items():
         print(f"{key:{width}s}  {value}")

@@ -69,6 +69,12 @@ def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path)
     assert sheet.shape[0] == 68 and sheet.shape[1] >= 2 * 64
 
 
+def test_info_describes_a_task_file(task_dir, capsys):
+    assert data_gen_main(["info", str(task_dir / "RobosuitePush-v1.hdf5")]) == 0
+    printed = capsys.readouterr().out
+    assert "task set" in printed and "vp2/RobosuitePush-v1" in printed and "instances" in printed
+
+
 SHIPPED = sorted(__import__("glob").glob(str(__import__("pathlib").Path(__file__).parent.parent / "tasks" / "*.hdf5")))
 
 
