@@ -66,6 +66,7 @@ class TrainClassifierConfig:
     seed: int = field(default=0, metadata={"help": "seed of initialisation and batch sampling"})
     threads: int = field(default=0, metadata={"help": "torch threads (0: torch's default)"})
     out: str = field(default="", metadata={"help": "output folder (default: tasks/classifiers)"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
 
 def classifier_path(tasks_dir: str, task: str) -> str:
@@ -136,7 +137,8 @@ def train_classifier(config: TrainClassifierConfig, tasks_dir: str) -> dict:
     rng = np.random.default_rng(config.seed)
     model = SuccessClassifier()
     optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
-    progress = tqdm(range(config.steps), desc=f"classifier {config.task}", unit="step", mininterval=1.0)
+    progress = tqdm(range(config.steps), desc=f"classifier {config.task}", unit="step", mininterval=1.0,
+                    disable=not config.progress)
     for _ in progress:
         index = _balanced_batch(rng, labels, config.batch_size)
         batch = torch.as_tensor(frames[index]).float() / 255.0
