@@ -109,7 +109,8 @@ class WorldModelPlanningModel:
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
         torch = self.torch
-        context = torch.as_tensor(np.asarray(context_frames, dtype=np.float32))
+        # the planner broadcasts one context over the batch (a read-only view): torch needs its own array
+        context = torch.from_numpy(np.array(context_frames, dtype=np.float32))
         raw = torch.as_tensor(np.asarray(actions, dtype=np.float32))
         with torch.inference_mode():
             rolled = self.network.rollout(context, raw[:, 1:], self.sampling_steps, self.generator)
