@@ -21,9 +21,12 @@ else
 fi
 # success counts at any step, so an episode may end at its first solved state: the same success, less time
 COMMON="$TASKS $SUBSET --stop-at-success --workers $WORKERS"
+# one denoising step, not the checkpoints' two: twice as fast and no worse (32 held-out pushes: the twin 22.00 dB at
+# one step, 21.98 at two; AdaWorld 21.94 dB with an action ΔPSNR of 1.06 dB at one step; three steps fall to 19.5 dB)
+LEARNED="$COMMON --sampling-steps 1"
 $BIN/vp2-eval run --model simulator $COMMON --out $OUT/oracle.jsonl
-$BIN/vp2-eval run --model adaworld --checkpoint checkpoints/adaworld $COMMON --out $OUT/adaworld.jsonl
-$BIN/vp2-eval run --model action-agnostic --checkpoint checkpoints/action_agnostic $COMMON \
+$BIN/vp2-eval run --model adaworld --checkpoint checkpoints/adaworld $LEARNED --out $OUT/adaworld.jsonl
+$BIN/vp2-eval run --model action-agnostic --checkpoint checkpoints/action_agnostic $LEARNED \
   --out $OUT/action_agnostic.jsonl
 $BIN/vp2-eval table $OUT/oracle.jsonl $OUT/adaworld.jsonl $OUT/action_agnostic.jsonl --normalize-by $OUT/oracle.jsonl
 $BIN/vp2-eval report $OUT --out $OUT/report.html
