@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from adaworld_robot import checkpoints, loading
-from adaworld_robot.evaluation import held_out_demos, rollout_scores
+from adaworld_robot.evaluation import held_out_demos, per_step_scores, rollout_scores
 from adaworld_robot.recipes import AdaptRun, adaptation_setup
 from adaworld_robot.train import Trainer, TrainConfig
 
@@ -53,9 +53,9 @@ def adaptation_curve(run: CurveRun, train: TrainConfig) -> dict:
     positive = [s for s in scored if s > 0]
     frames, actions = held_out_demos(run.data, "", run.demos, run.context + run.horizon)
     actions = actions[:, run.context - 1:]
-    copy = frames[:, run.context - 1:run.context].float().div(255).expand(-1, run.horizon, -1, -1, -1)
-    copy_psnr = float(-10 * torch.log10((copy - frames[:, run.context:].float() / 255).pow(2)
-                                        .flatten(2).mean(2).clamp_min(1e-10)).mean())
+    real = frames[:, run.context:].float() / 255
+    copy = frames[:, run.context - 1:run.context].float().div(255).expand_as(real).contiguous()
+    copy_psnr = float(np.mean(per_step_scores(copy, real)["psnr_db"]))
     result = {"run": asdict(run), "demos": len(frames), "copy_last_frame_psnr_db": copy_psnr, "models": {}}
     for path in run.world_models:
         name = os.path.basename(os.path.normpath(path))

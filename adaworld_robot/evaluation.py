@@ -84,7 +84,7 @@ def held_out_demos(data: tuple[str, ...], env_id: str, demos: int, needed: int, 
     chosen = [i for i, frames in enumerate(trajectories.frames) if len(frames) >= needed][:demos]
     if not chosen:
         raise DataError(f"no validation demo has {needed} frames")
-    frames = torch.as_tensor(np.stack([trajectories.frames[i][:needed] for i in chosen]))
+    frames = torch.as_tensor(np.stack([trajectories.frames[i][:needed] for i in chosen]))  # D T H W 3 uint8
     if trajectories.actions is None:
         if with_actions:
             raise DataError("the validation demos carry no actions of one size; a rollout needs them")
@@ -98,12 +98,9 @@ def evaluate(run: EvaluateRun) -> dict:
         raise ValueError("checkpoints: give at least one checkpoint")
     if run.context < 1 or run.horizon < 1 or run.demos < 1:
         raise ValueError("context, horizon and demos must be >= 1")
-    trajectories = load_trajectories(run.data, "valid", env_id=run.env_id or None)
-    needed = run.context + run.horizon
-    chosen = [i for i, frames in enumerate(trajectories.frames) if len(frames) >= needed][:run.demos]
-    if not chosen:
-        raise DataError(f"no validation demo has {needed} frames (context {run.context} + horizon {run.horizon})")
-    frames = torch.as_tensor(np.stack([trajectories.frames[i][:needed] for i in chosen]))  # D T H W 3 uint8
+    frames, all_actions = held_out_demos(run.data, run.env_id, run.demos, run.context + run.horizon,
+                                         with_actions=False)
+    chosen = range(len(frames))
     real = frames[:, run.context:].float() / 255.0
     results = {"run": asdict(run), "demos": len(chosen),
                "copy_last_frame": per_step_scores(
@@ -144,9 +141,9 @@ def evaluate(run: EvaluateRun) -> dict:
             results["models"][label(path)] = rollout_scores(model, frames, read[:, run.context - 1:], run.context,
                                                             run.sampling_steps, run.seed)
             continue
-        if trajectories.actions is None:
+        if all_actions is None:
             raise DataError("evaluate: the validation demos carry no actions of one size; a rollout needs them")
-        actions = torch.as_tensor(np.stack([trajectories.actions[i][run.context - 1:needed - 1] for i in chosen]))
+        actions = all_actions[:, run.context - 1:]
         if actions.shape[2] != model.adapter.config.action_dim:
             raise ValueError(f"{path} takes {model.adapter.config.action_dim}-D actions; the data has "
                              f"{actions.shape[2]}-D ones")
