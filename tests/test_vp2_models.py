@@ -16,10 +16,14 @@ def test_the_oracle_predicts_what_the_env_does():
     model.sync(state)
     predicted = model.predict(np.zeros((2, 2, 64, 64, 3)), actions)
     assert predicted.shape == (2, 4, 64, 64, 3) and predicted.dtype == np.float32
+    goal = env.get_state()
+    _, scores, solved = model.play(actions, goal_state=goal)  # the task judged after every frame, as diagnose reads it
     for s in range(2):
         env.set_state(state)
         expected = [env.render()] + [env.step(a.astype(np.float32))[0]["image"] for a in actions[s, 1:]]
         np.testing.assert_array_equal((predicted[s] * 255).round().astype(np.uint8), np.stack(expected))
+        assert scores[s, 0] == 0.0 and solved[s, 0]  # frame 0 is the state itself, here the goal
+        assert scores[s, -1] == env.score(goal) and solved[s, -1] == env.success(goal)
     model.close()
     env.close()
 

@@ -30,6 +30,11 @@ def main(argv: list[str] | None = None) -> int:
 
     add_config_arguments(commands.add_parser("train-classifier", help="train a RoboDesk task's success classifier",
                                              description=TrainClassifierConfig.__doc__), TrainClassifierConfig)
+    from vp2_eval.diagnose import DiagnoseConfig
+
+    add_config_arguments(commands.add_parser("diagnose", help="where planning with a model falls short: its "
+                                             "planning calls against the simulator's", description=DiagnoseConfig.__doc__),
+                         DiagnoseConfig)
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
@@ -42,6 +47,13 @@ def main(argv: list[str] | None = None) -> int:
             print("wrote " + ", ".join(paths))
         elif args.command == "report":
             print(f"wrote {build_report(config_from_arguments(ReportConfig, args))}")
+        elif args.command == "diagnose":
+            from vp2_eval.diagnose import diagnose, format_summary
+
+            config = config_from_arguments(DiagnoseConfig, args)
+            report = diagnose(config)
+            print(format_summary(report["summary"]))
+            print(f"wrote {config.out} and a picture per call in {config.out}.frames/")
         elif args.command == "train-classifier":
             from vp2_eval.classifier import train_classifier
 

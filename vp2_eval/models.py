@@ -30,25 +30,38 @@ def _close_worker_env() -> None:
         _WORKER_ENV = None
 
 
-def play_sequences(env, state: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """Restore ``state`` before each sequence and render the frames it leads to: (S, N, A) -> (S, N, H, W, 3) uint8."""
+def play_sequences(env, state: np.ndarray, actions: np.ndarray,
+                   goal_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Restore ``state`` before each sequence and render the frames it leads to: (S, N, A) -> frames
+    (S, N, H, W, 3) uint8, and the task's score and success at each of those frames, (S, N) each, judged from
+    simulator state (against ``goal_state`` where the task is a goal arrangement: NaN and False without it)."""
     from sim_envs.base import SimulationUnstableError
 
     frames = np.empty((len(actions), actions.shape[1], 64, 64, 3), np.uint8)
+    scores = np.full(actions.shape[:2], np.nan)
+    solved = np.zeros(actions.shape[:2], bool)
+    judged = goal_state is not None or not env.goal_conditioned
+
+    def judge(s: int, t: int) -> None:
+        if judged:  # microseconds: positions read from the state
+            scores[s, t], solved[s, t] = env.score(goal_state), env.success(goal_state)
+
     for s, sequence in enumerate(actions):
         env.set_state(state)
         frames[s, 0] = env.render()
+        judge(s, 0)
         for t in range(1, actions.shape[1]):
             try:
                 frames[s, t] = env.step(sequence[t].astype(np.float32))[0]["image"]
             except SimulationUnstableError:  # a diverging sample: its frames stop changing where it diverged
-                frames[s, t:] = frames[s, t - 1]
+                frames[s, t:], scores[s, t:], solved[s, t:] = frames[s, t - 1], scores[s, t - 1], False
                 break
-    return frames
+            judge(s, t)
+    return frames, scores, solved
 
 
-def _play_in_worker(state: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    return play_sequences(_WORKER_ENV, state, actions)
+def _play_in_worker(state: np.ndarray, actions: np.ndarray, goal_state: np.ndarray | None):
+    return play_sequences(_WORKER_ENV, state, actions, goal_state)
 
 
 class SimulatorModel:
@@ -68,14 +81,18 @@ class SimulatorModel:
         self._state = np.asarray(state, dtype=np.float64).copy()
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        frames, _, _ = self.play(actions)
+        return frames.astype(np.float32) / 255.0
+
+    def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None):
+        """Every sequence played from the synced state: frames (S, N, H, W, 3) uint8, scores and successes (S, N)."""
         if self._state is None:
             raise RuntimeError("SimulatorModel.predict before sync(state): the oracle plays from the env's state")
         if self._pool is None:
-            frames = _play_in_worker(self._state, actions)
-        else:
-            chunks = np.array_split(actions, self.workers)
-            frames = np.concatenate(self._pool.starmap(_play_in_worker, [(self._state, c) for c in chunks]))
-        return frames.astype(np.float32) / 255.0
+            return _play_in_worker(self._state, actions, goal_state)
+        chunks = np.array_split(actions, self.workers)
+        parts = self._pool.starmap(_play_in_worker, [(self._state, c, goal_state) for c in chunks])
+        return tuple(np.concatenate(arrays) for arrays in zip(*parts))
 
     def close(self) -> None:
         if self._pool is not None:

@@ -68,8 +68,16 @@ def mppi_weights(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return weights / weights.sum()
 
 
-def _evaluate(model: PlanningModel, context: np.ndarray, past_action: np.ndarray, sequences: np.ndarray,
-              goal: np.ndarray, cost: CostFunction) -> tuple[np.ndarray, np.ndarray]:
+def mppi_samples(mean: np.ndarray, config: MPPIConfig, rng: np.random.Generator) -> np.ndarray:
+    """One round's (samples, horizon, A) action sequences around ``mean``, clipped to the action bounds."""
+    std = np.asarray(config.noise_std, dtype=np.float64)
+    noise = correlated_noise(rng, config.samples, config.horizon, std, config.noise_beta)
+    return np.clip(mean[None] + noise, config.action_low, config.action_high)
+
+
+def evaluate_sequences(model: PlanningModel, context: np.ndarray, past_action: np.ndarray, sequences: np.ndarray,
+                       goal: np.ndarray, cost: CostFunction) -> tuple[np.ndarray, np.ndarray]:
+    """Rewards (-cost) of the sequences and the frames the model predicts for them, after the action already taken."""
     batch = len(sequences)
     contexts = np.broadcast_to(context[None], (batch, *context.shape))
     actions = np.concatenate([np.broadcast_to(past_action, (batch, 1, sequences.shape[2])), sequences], axis=1)
@@ -82,12 +90,11 @@ def mppi_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost:
               past_action: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """One replanning round. context (T, H, W, 3) in [0, 1]; goal (H, W, 3) in [0, 1].
     Returns the new mean plan (horizon, A), whose first action is executed, and diagnostics."""
-    std = np.asarray(config.noise_std, dtype=np.float64)
-    mean = warm_start(previous_mean, config.horizon, len(std))
-    noise = correlated_noise(rng, config.samples, config.horizon, std, config.noise_beta)
-    sequences = np.clip(mean[None] + noise, config.action_low, config.action_high)
-    past = np.zeros(len(std)) if past_action is None else np.asarray(past_action, dtype=np.float64)
-    rewards, predicted = _evaluate(model, context, past, sequences, goal, cost)
+    action_dim = len(config.noise_std)
+    mean = warm_start(previous_mean, config.horizon, action_dim)
+    sequences = mppi_samples(mean, config, rng)
+    past = np.zeros(action_dim) if past_action is None else np.asarray(past_action, dtype=np.float64)
+    rewards, predicted = evaluate_sequences(model, context, past, sequences, goal, cost)
     weights = mppi_weights(rewards, config.gamma)
     new_mean = np.einsum("s,sha->ha", weights, sequences)
     best = int(np.argmax(rewards))
@@ -106,7 +113,7 @@ def cem_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost: 
     for _ in range(config.iterations):
         sequences = np.clip(mean[None] + rng.standard_normal((config.samples, *mean.shape)) * std,
                             config.action_low, config.action_high)
-        rewards, predicted = _evaluate(model, context, past, sequences, goal, cost)
+        rewards, predicted = evaluate_sequences(model, context, past, sequences, goal, cost)
         order = np.argsort(rewards)[::-1][:elites]
         mean, std = sequences[order].mean(axis=0), sequences[order].std(axis=0)
         if rewards[order[0]] > best_reward:
