@@ -95,10 +95,15 @@ def train_lam(run: LAMRun, train: TrainConfig) -> list[dict]:
 
 
 @torch.no_grad()
-def infer_latent_actions(lam: LatentActionModel, trajectories: Trajectories, batch: int = 256) -> list[np.ndarray]:
-    """Latent action of every transition, per demo (T, latent_dim): the world model's pretraining labels."""
+def infer_latent_actions(lam: LatentActionModel, trajectories: Trajectories, batch: int = 256,
+                         progress: bool = True) -> list[np.ndarray]:
+    """Latent action of every transition, per demo (T, latent_dim): the world model's pretraining labels, and the
+    adapter's fitting targets (minutes on a CPU: ~36 frame pairs/s on one core, hence the progress bar)."""
+    from tqdm import tqdm
+
     latents = []
-    for frames in trajectories.frames:
+    for frames in tqdm(trajectories.frames, desc="latent actions", unit="demo", disable=not progress,
+                       mininterval=2.0):
         out = []
         for start in range(0, len(frames) - 1, batch):
             clip = torch.as_tensor(frames[start:start + batch + 1])[None]

@@ -30,12 +30,16 @@ def _smooth_random_actions(rng: np.random.Generator, steps: int, dim: int) -> np
 
 
 def write_atomically(path: str, write) -> None:
-    """Write through a temporary file beside ``path``, then rename: a reader never sees a half-written file."""
+    """Write through a temporary file beside ``path``, then rename: a reader never sees a half-written file.
+    The file gets the permissions a plain ``open`` would give it (mkstemp's are owner-only)."""
     directory = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=directory, suffix=os.path.splitext(path)[1])
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -110,3 +110,18 @@ def test_bad_actions_are_refused_with_a_clear_error(env_id):
 def test_unknown_env_id_names_the_valid_ones():
     with pytest.raises(ValueError, match="valid choices: vp2/RobosuitePush-v1"):
         sim_envs.make("vp2/RobosuitePull-v0")
+
+
+def test_files_written_atomically_get_the_permissions_of_a_plain_open(tmp_path):
+    """Results, tables and task files are shared between users of a cluster: not owner-only like mkstemp's."""
+    import os
+
+    from sim_envs.cli import write_atomically
+
+    path = tmp_path / "table.md"
+    write_atomically(str(path), lambda tmp: open(tmp, "w").write("| a |\n"))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.read_text() == "| a |\n"
+    assert (path.stat().st_mode & 0o777) == 0o666 & ~umask
+    assert os.listdir(tmp_path) == ["table.md"]  # no temporary file left beside it

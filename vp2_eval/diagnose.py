@@ -37,7 +37,7 @@ class DiagnoseConfig:
     suite: tuple[str, ...] = field(default=("vp2",), metadata={
         "help": f"suites ({', '.join(SUITES)}) and/or task ids"})
     first_instances: int = field(default=3, metadata={"help": "diagnose the first N instances of each task"})
-    along: tuple[float, ...] = field(default=(0.0, 0.5), metadata={
+    along: tuple[float, ...] = field(default=(0.0, 0.8), metadata={
         "help": "where to plan: 0 is the episode's start, f > 0 the state a fraction f along the scripted run "
                 "to the goal"})
     samples: int = field(default=0, metadata={"help": "sequences per call (0: the protocol's)"})
