@@ -45,7 +45,9 @@ def _contiguous(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 
 def save(run_dir: str, step: int, config: dict, ema_state: dict, weights_state: dict | None = None,
-         trainer_state: dict | None = None, keep: int = 2) -> str:
+         trainer_state: dict | None = None, keep: int = 2, protected: tuple[int, ...] = ()) -> str:
+    """Write step ``step`` of a run, then prune all but the last ``keep`` checkpoints, except the ``protected``
+    steps (an adaptation curve scores several steps of one run)."""
     final = step_dir(run_dir, step)
     tmp = os.path.join(run_dir, f".tmp-step_{step:07d}")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -60,7 +62,8 @@ def save(run_dir: str, step: int, config: dict, ema_state: dict, weights_state: 
     shutil.rmtree(final, ignore_errors=True)
     os.replace(tmp, final)
     for old in completed_steps(run_dir)[:-keep]:
-        shutil.rmtree(step_dir(run_dir, old), ignore_errors=True)
+        if old not in protected:
+            shutil.rmtree(step_dir(run_dir, old), ignore_errors=True)
     return final
 
 

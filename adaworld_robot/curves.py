@@ -71,7 +71,8 @@ def adaptation_curve(run: CurveRun, train: TrainConfig) -> dict:
         if steps:
             model.train()
             Trainer(adapt_run.out, model, sample, config, record,
-                    parameter_groups=model.parameter_groups(config.learning_rate, adapt_run.pretrained_lr_scale)).run()
+                    parameter_groups=model.parameter_groups(config.learning_rate, adapt_run.pretrained_lr_scale),
+                    keep_steps=tuple(positive)).run()
             for step in positive:
                 folder = os.path.join(adapt_run.out, f"step_{step:07d}")
                 points[str(step)] = rollout_scores(loading.load(folder, expect="adapted_world_model"), frames,

@@ -206,7 +206,10 @@ def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldMod
         elif not run.lam:
             raise ValueError("lam: AdaWorld adaptation fits the adapter on inferred latent actions; give --lam")
         else:
-            latents = np.concatenate(infer_latent_actions(loading.load(run.lam, expect="lam"), fit))
+            lam_weights = os.path.join(checkpoints.resolve(run.lam), checkpoints.EMA)
+            latents = np.concatenate(cached_conditions(  # minutes of inference, not repeated by a resumed run
+                run.out, fit, f"latent:{_file_digest(lam_weights)}",
+                lambda: infer_latent_actions(loading.load(run.lam, expect="lam"), fit)))
         actions = np.concatenate(fit.actions)
         fitted_mse = fit_adapter(adapter, torch.as_tensor(actions), torch.as_tensor(latents),
                                  steps=run.adapter_fit_steps, generator=torch.Generator().manual_seed(train.seed))

@@ -80,8 +80,10 @@ def learning_rate_at(step: int, config: TrainConfig) -> float:
 class Trainer:
     def __init__(self, run_dir: str, model: torch.nn.Module, sample_batch: Callable, config: TrainConfig,
                  checkpoint_config: dict, parameter_groups: list[dict] | None = None,
-                 distributed: Distributed | None = None):
+                 distributed: Distributed | None = None, keep_steps: tuple[int, ...] = ()):
+        """``keep_steps``: checkpoints never pruned (otherwise only the last two stay)."""
         self.run_dir, self.config, self.checkpoint_config = run_dir, config, checkpoint_config
+        self.keep_steps = tuple(keep_steps)
         self.distributed = distributed or Distributed.from_environment()
         self.distributed.init()
         self.device = self.distributed.device() if self.distributed.enabled else resolve_device()
@@ -125,7 +127,7 @@ class Trainer:
         path = None
         if self.distributed.is_main:
             path = checkpoints.save(self.run_dir, self.step, self.checkpoint_config, self.ema.state_dict(),
-                                    self.model.state_dict(), self._trainer_state())
+                                    self.model.state_dict(), self._trainer_state(), protected=self.keep_steps)
         self.distributed.barrier()
         return path
 

@@ -82,11 +82,11 @@ def test_the_adaptation_curve_scores_each_step_per_model_and_resumes(trained, tm
     assert adaworld_main(["train-wm", "--data", video, "--action-agnostic", "--out", agnostic, "--steps", "5",
                           "--blocks", "1", "--memory", "2", *TINY]) == 0
     arguments = ["adaptation-curve", "--data", video, "--world-models", trained["wm"], agnostic, "--lam",
-                 trained["lam"], "--at-steps", "0", "4", "8", "--demos", "2", "--horizon", "3", "--out",
+                 trained["lam"], "--at-steps", "0", "2", "4", "8", "--demos", "2", "--horizon", "3", "--out",
                  str(tmp_path / "curve"), "--batch-size", "8", "--precision", "fp32", "--no-progress"]
     assert adaworld_main(arguments) == 0
     curve = json.loads((tmp_path / "curve" / "curve.json").read_text())
-    assert len(curve["models"]) == 2 and all(set(points) == {"0", "4", "8"} for points in curve["models"].values())
+    assert len(curve["models"]) == 2 and all(set(points) == {"0", "2", "4", "8"} for points in curve["models"].values())
     assert (tmp_path / "curve" / "curve.png").stat().st_size > 0 and "adaworld" in capsys.readouterr().out
     assert adaworld_main(arguments) == 0  # again: the finished runs resume and score the same
     assert json.loads((tmp_path / "curve" / "curve.json").read_text())["models"] == curve["models"]
