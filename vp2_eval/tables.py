@@ -106,7 +106,9 @@ def build_table(config: TableConfig) -> dict:
         for name, stats in runs.items():
             check_comparable(name, stats, oracle)
     tasks = list(dict.fromkeys(t for stats in runs.values() for t in stats))
-    table = {"tasks": tasks, "models": {}, "normalized_by": config.normalize_by or None}
+    table = {"tasks": tasks, "models": {}, "normalized_by": config.normalize_by or None,
+             # the aggregate divides by the oracle's rate: tasks it never solves cannot count, and the table says so
+             "not_normalized": [t for t in tasks if oracle[t].success_pct == 0] if oracle else []}
     for name, stats in runs.items():
         table["models"][name] = {
             "tasks": {t: vars(s) | {"instances": list(s.instances)} for t, s in stats.items()},
@@ -136,6 +138,9 @@ def markdown(table: dict) -> str:
     lines.append("")
     lines.append("success % per task: mean ± standard error over seeds; episodes: "
                  + ", ".join(f"{name} {n}" for name, n in episodes.items()))
+    if table["not_normalized"]:
+        lines.append("normalized aggregate over the tasks the oracle solves; left out (oracle 0 %): "
+                     + ", ".join(map(short_task, table["not_normalized"])))
     return "\n".join(lines)
 
 
