@@ -145,6 +145,31 @@ def call_sheet(true_frames: np.ndarray, predicted: np.ndarray, goal: np.ndarray)
     return np.concatenate([top, bottom], axis=0)
 
 
+def diagnose_call(task_model, oracle, instance, point, goal_state, rng: np.random.Generator) -> tuple[dict, np.ndarray]:
+    """One planning call through the model and through the simulator: its measures, and the picture of the
+    model's favourite plan (true frames above predicted ones)."""
+    from vp2_eval.planners import evaluate_sequences, mppi_samples
+
+    fraction, state, context, past_action = point
+    mppi = task_model.planner_config  # the first round of a plan: no warm start
+    action_dim = len(mppi.noise_std)
+    sequences = mppi_samples(np.zeros((mppi.horizon, action_dim)), mppi, rng)
+    goal = instance.goal_image.astype(np.float32) / 255.0
+    if task_model.sync is not None:  # the simulator as the model: it plays from the same state
+        task_model.sync(state)
+    model_rewards, predicted = evaluate_sequences(task_model.model, context.astype(np.float32) / 255.0, past_action,
+                                                  sequences, goal, task_model.cost)
+    oracle.sync(state)
+    played = np.concatenate([np.broadcast_to(past_action, (len(sequences), 1, action_dim)), sequences], axis=1)
+    true_frames, scores, solved = oracle.play(played, goal_state)
+    true01 = true_frames.astype(np.float32) / 255.0
+    record = {"task": instance.env_id, "instance": instance.index, "along": fraction, "score_now": float(scores[0, 0]),
+              "psnr_per_step": [round(float(v), 3) for v in psnr_per_step(predicted[:, 1:], true01[:, 1:])],
+              **compare_call(-model_rewards, task_model.cost(true01, goal), scores.min(axis=1), solved.any(axis=1))}
+    pick = int(np.argmax(model_rewards))
+    return record, call_sheet(true_frames[pick], predicted[pick], instance.goal_image)
+
+
 def diagnose(config: DiagnoseConfig) -> dict:
     import imageio.v2 as imageio
     from tqdm import tqdm
@@ -153,7 +178,6 @@ def diagnose(config: DiagnoseConfig) -> dict:
     from data_gen.task_sets import load_task_file
     from sim_envs.cli import write_atomically
     from vp2_eval.models import SimulatorModel
-    from vp2_eval.planners import evaluate_sequences, mppi_samples
     from vp2_eval.runner import LEARNED_MODELS, RunConfig, TaskModel, validate
     from vp2_eval.suites import task_file
 
@@ -182,29 +206,11 @@ def diagnose(config: DiagnoseConfig) -> dict:
         rng = np.random.default_rng([config.seed, zlib.crc32(task.encode())])
         for _, instance in [w for w in work if w[0] == task]:
             goal_state = instance.goal_state if env.unwrapped.goal_conditioned else None
-            goal = instance.goal_image.astype(np.float32) / 255.0
-            for fraction, state, context, past_action in planning_points(env, instance, config.along):
-                mppi = task_model.planner_config  # the first round of a plan: no warm start
-                sequences = mppi_samples(np.zeros((mppi.horizon, action_dim)), mppi, rng)
-                context01 = context.astype(np.float32) / 255.0
-                if task_model.sync is not None:  # the simulator as the model: it plays from the same state
-                    task_model.sync(state)
-                model_rewards, predicted = evaluate_sequences(task_model.model, context01, past_action, sequences,
-                                                              goal, task_model.cost)
-                oracle.sync(state)
-                played = np.concatenate([np.broadcast_to(past_action, (len(sequences), 1, action_dim)), sequences],
-                                        axis=1)
-                true_frames, scores, solved = oracle.play(played, goal_state)
-                true01 = true_frames.astype(np.float32) / 255.0
-                true_costs = task_model.cost(true01, goal)
-                record = {"task": task, "instance": instance.index, "along": fraction,
-                          "score_now": float(scores[0, 0]),
-                          "psnr_per_step": [round(float(v), 3) for v in psnr_per_step(predicted[:, 1:], true01[:, 1:])],
-                          **compare_call(-model_rewards, true_costs, scores.min(axis=1), solved.any(axis=1))}
-                pick = int(np.argmax(model_rewards))
-                sheet = f"{task.split('/')[1]}_i{instance.index}_at{fraction:.2f}.png"
-                write_atomically(os.path.join(frames_dir, sheet), lambda tmp, p=pick: imageio.imwrite(
-                    tmp, call_sheet(true_frames[p], predicted[p], instance.goal_image), format="PNG"))
+            for point in planning_points(env, instance, config.along):
+                record, sheet_image = diagnose_call(task_model, oracle, instance, point, goal_state, rng)
+                sheet = f"{task.split('/')[1]}_i{instance.index}_at{point[0]:.2f}.png"
+                write_atomically(os.path.join(frames_dir, sheet),
+                                 lambda tmp, image=sheet_image: imageio.imwrite(tmp, image, format="PNG"))
                 record["sheet"] = sheet
                 calls.append(record)
                 progress.update()
