@@ -30,17 +30,18 @@ def _close_worker_env() -> None:
         _WORKER_ENV = None
 
 
-def play_sequences(env, state: np.ndarray, actions: np.ndarray,
-                   goal_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def play_sequences(env, state: np.ndarray, actions: np.ndarray, goal_state: np.ndarray | None = None,
+                   judge: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Restore ``state`` before each sequence and render the frames it leads to: (S, N, A) -> frames
     (S, N, H, W, 3) uint8, and the task's score and success at each of those frames, (S, N) each, judged from
-    simulator state (against ``goal_state`` where the task is a goal arrangement: NaN and False without it)."""
+    simulator state (against ``goal_state`` where the task is a goal arrangement: NaN and False without it, or
+    when ``judge`` is off: planning needs only the frames)."""
     from sim_envs.base import SimulationUnstableError
 
     frames = np.empty((len(actions), actions.shape[1], 64, 64, 3), np.uint8)
     scores = np.full(actions.shape[:2], np.nan)
     solved = np.zeros(actions.shape[:2], bool)
-    judged = goal_state is not None or not env.goal_conditioned
+    judged = judge and (goal_state is not None or not env.goal_conditioned)
 
     def judge(s: int, t: int) -> None:
         if judged:  # microseconds: positions read from the state
@@ -60,8 +61,8 @@ def play_sequences(env, state: np.ndarray, actions: np.ndarray,
     return frames, scores, solved
 
 
-def _play_in_worker(state: np.ndarray, actions: np.ndarray, goal_state: np.ndarray | None):
-    return play_sequences(_WORKER_ENV, state, actions, goal_state)
+def _play_in_worker(state: np.ndarray, actions: np.ndarray, goal_state: np.ndarray | None, judge: bool):
+    return play_sequences(_WORKER_ENV, state, actions, goal_state, judge)
 
 
 class SimulatorModel:
@@ -81,17 +82,17 @@ class SimulatorModel:
         self._state = np.asarray(state, dtype=np.float64).copy()
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        frames, _, _ = self.play(actions)
+        frames, _, _ = self.play(actions, judge=False)
         return frames.astype(np.float32) / 255.0
 
-    def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None):
+    def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None, judge: bool = True):
         """Every sequence played from the synced state: frames (S, N, H, W, 3) uint8, scores and successes (S, N)."""
         if self._state is None:
             raise RuntimeError("SimulatorModel.predict before sync(state): the oracle plays from the env's state")
         if self._pool is None:
-            return _play_in_worker(self._state, actions, goal_state)
+            return _play_in_worker(self._state, actions, goal_state, judge)
         chunks = np.array_split(actions, self.workers)
-        parts = self._pool.starmap(_play_in_worker, [(self._state, c, goal_state) for c in chunks])
+        parts = self._pool.starmap(_play_in_worker, [(self._state, c, goal_state, judge) for c in chunks])
         return tuple(np.concatenate(arrays) for arrays in zip(*parts))
 
     def close(self) -> None:
