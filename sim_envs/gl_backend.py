@@ -90,4 +90,8 @@ def apply_backend(environ=os.environ) -> GLBackend:
             f"{backend.name!r}; import sim_envs first, or set MUJOCO_GL={backend.name} before importing mujoco"
         )
     environ.update(backend.environment)
+    # Mesa's software rasteriser (llvmpipe) hands each frame to its own threads, one per core: at 64x64 that handoff
+    # costs more than it saves (a robosuite render 5.0 ms with them, 3.8 ms in the calling thread), and the oracle's
+    # workers, one per core, each bring their own. A GPU driver ignores the variable; a user's value stands.
+    environ.setdefault("LP_NUM_THREADS", "0")
     return backend
