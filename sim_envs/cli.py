@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import tempfile
@@ -130,6 +131,22 @@ def config_from_arguments(config_type, args: argparse.Namespace):
     return config_type(**values)
 
 
+def quiet_on_closed_pipe(main):
+    """A console script's ``main`` that stops quietly when its reader goes away (``data-gen info FILE | head``), where
+    Python would end in a BrokenPipeError traceback; the exit status is the shell's for SIGPIPE, 141."""
+
+    @functools.wraps(main)
+    def wrapped(argv: list[str] | None = None) -> int:
+        try:
+            return main(argv)
+        except BrokenPipeError:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the exit's own flush must not fail too
+            return 141
+
+    return wrapped
+
+
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sim-envs", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)

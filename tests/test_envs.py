@@ -125,3 +125,19 @@ def test_files_written_atomically_get_the_permissions_of_a_plain_open(tmp_path):
     assert path.read_text() == "| a |\n"
     assert (path.stat().st_mode & 0o777) == 0o666 & ~umask
     assert os.listdir(tmp_path) == ["table.md"]  # no temporary file left beside it
+
+
+def test_console_scripts_stop_quietly_when_their_reader_goes_away():
+    """`sim-envs list | head -1`, `data-gen info FILE | head`: no BrokenPipeError traceback on stderr."""
+    import os
+    import subprocess
+    import sys
+
+    script = "import sys; from sim_envs.cli import main; sys.exit(main(['list', '--all']))"
+    reader, writer = os.pipe()
+    os.close(reader)  # the reader is gone before the first line is written
+    result = subprocess.run([sys.executable, "-c", script], stdout=writer, stderr=subprocess.PIPE, text=True,
+                            timeout=120)
+    os.close(writer)
+    assert "Traceback" not in result.stderr and "BrokenPipeError" not in result.stderr, result.stderr
+    assert result.returncode == 141

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 import sim_envs  # noqa: F401  (GL backend before mujoco)
-from sim_envs.cli import add_config_arguments, config_from_arguments
+from sim_envs.cli import add_config_arguments, config_from_arguments, quiet_on_closed_pipe
 
 from data_gen.task_sets import TaskSetError
 from vp2_eval.results import ResultsError
@@ -14,6 +14,7 @@ from vp2_eval.runner import RunConfig, run
 from vp2_eval.tables import TableConfig, write_table
 
 
+@quiet_on_closed_pipe
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vp2-eval", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
