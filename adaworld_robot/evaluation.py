@@ -131,7 +131,7 @@ def evaluate(run: EvaluateRun) -> dict:
             if condition == "flow":
                 from adaworld_robot.flow import infer_flow_conditions
 
-                read = torch.as_tensor(np.stack(infer_flow_conditions(list(frames.numpy()))))
+                read = torch.as_tensor(np.stack(infer_flow_conditions(list(frames.numpy()), progress=False)))
             elif not run.lam:
                 raise ValueError(f"{path}: a latent-action world model rolls out on the demos' latent actions; give "
                                  "--lam (or evaluate its adapted checkpoint)")

@@ -25,7 +25,11 @@ def flow_condition(frame: np.ndarray, next_frame: np.ndarray) -> np.ndarray:
     return cells.reshape(-1).astype(np.float32)
 
 
-def infer_flow_conditions(frames_per_demo: list[np.ndarray]) -> list[np.ndarray]:
-    """The flow condition of every transition, per demo (T, 512): the world model's pretraining labels."""
+def infer_flow_conditions(frames_per_demo: list[np.ndarray], progress: bool = True) -> list[np.ndarray]:
+    """The flow condition of every transition, per demo (T, 512): the world model's pretraining labels (a minute or
+    two over the pretraining corpus on one core, hence the progress bar)."""
+    from tqdm import tqdm
+
     return [np.stack([flow_condition(frames[t], frames[t + 1]) for t in range(len(frames) - 1)])
-            for frames in frames_per_demo]
+            for frames in tqdm(frames_per_demo, desc="optical flow", unit="demo", disable=not progress,
+                               mininterval=2.0)]
