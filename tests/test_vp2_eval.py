@@ -162,6 +162,7 @@ def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
     ({"model": "adaworld"}, "needs --checkpoint"),
     ({"planner": "lbfgs"}, "unknown planner 'lbfgs'; valid choices: mppi, cem"),
     ({"instances": (99,)}, r"instances \[99\] do not exist"),
+    ({"precision": "fp16"}, "precision: unknown 'fp16'; valid choices: auto, fp32, bf16"),
 ])
 def test_bad_input_is_one_clear_error(tmp_path, overrides, message):
     config = dict(model="random", suite=(PUSH_RED,), seeds=(1,), out=str(tmp_path / "r.jsonl"), progress=False,
@@ -189,6 +190,40 @@ def test_a_checkpoint_for_another_action_space_is_refused(tmp_path):
     with pytest.raises(ValueError, match="is an action-agnostic model .* use --model action-agnostic"):
         run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "twin"), suite=(PUSH_RED,), seeds=(1,),
                       out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
+
+
+def test_learned_models_plan_in_bf16_where_the_cpu_has_it_with_frames_close_to_fp32(tmp_path, monkeypatch):
+    import torch
+
+    import adaworld_robot.train
+    from adaworld_robot import checkpoints
+    from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
+    from adaworld_robot.world_model import WorldModel, WorldModelConfig
+    from dataclasses import asdict
+    from vp2_eval.models import WorldModelPlanningModel
+
+    torch.manual_seed(0)
+    model_config = WorldModelConfig(dim=32, blocks=1, heads=2, memory=2)
+    network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=5)))
+    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(5)),
+              "action_condition": "latent"}
+    checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
+    context = np.random.default_rng(0).integers(0, 256, (3, 2, 64, 64, 3)).astype(np.uint8)
+    actions = np.random.default_rng(1).uniform(-1, 1, (3, 4, 5)).astype(np.float32)
+    frames = {}
+    for has_bf16, precision, expected in [(False, "auto", "fp32"), (True, "auto", "bf16"), (False, "bf16", "bf16"),
+                                          (True, "fp32", "fp32")]:
+        monkeypatch.setattr(adaworld_robot.train, "cpu_has_bf16", lambda: has_bf16)
+        model = WorldModelPlanningModel(str(tmp_path / "run"), 5, precision=precision)
+        assert model.precision == expected
+        linear = next(m for m in model.network.modules() if isinstance(m, torch.nn.Linear))
+        dtypes = set()
+        linear.register_forward_hook(lambda module, inputs, output: dtypes.add(output.dtype))
+        predicted = model.predict(context, actions)
+        assert dtypes == {torch.bfloat16 if expected == "bf16" else torch.float32}
+        assert predicted.dtype == np.float32 and predicted.shape == (3, 4, 64, 64, 3)
+        frames[expected] = predicted
+    assert np.abs(frames["bf16"] - frames["fp32"]).mean() < 0.02  # the same frames, to bf16's precision
 
 
 def test_cli_errors_are_one_line(tmp_path):

@@ -42,6 +42,7 @@ class DiagnoseConfig:
                 "to the goal"})
     samples: int = field(default=0, metadata={"help": "sequences per call (0: the protocol's)"})
     sampling_steps: int = field(default=0, metadata={"help": "world-model denoising steps (0: the checkpoint's)"})
+    precision: str = field(default="auto", metadata={"help": "world-model arithmetic: auto, fp32 or bf16 (as run)"})
     cost: str = field(default="protocol", metadata={"help": "protocol or pixel_sse (as vp2-eval run)"})
     workers: int = field(default=2, metadata={"help": "simulator worker processes and torch threads"})
     seed: int = field(default=0, metadata={"help": "seed of the sampled sequences"})
@@ -189,8 +190,8 @@ def diagnose(config: DiagnoseConfig) -> dict:
     if not config.along or any(not 0.0 <= f <= 1.0 for f in config.along):
         raise ValueError(f"along: give fractions in [0, 1], got {list(config.along)}")
     run_config = RunConfig(model=config.model, checkpoint=config.checkpoint, suite=config.suite,
-                           samples=config.samples, sampling_steps=config.sampling_steps, cost=config.cost,
-                           workers=config.workers, tasks_dir=config.tasks_dir)
+                           samples=config.samples, sampling_steps=config.sampling_steps, precision=config.precision,
+                           cost=config.cost, workers=config.workers, tasks_dir=config.tasks_dir)
     tasks = validate(run_config)
     frames_dir = config.out + ".frames"
     os.makedirs(frames_dir, exist_ok=True)

@@ -106,15 +106,19 @@ class SimulatorModel:
 class WorldModelPlanningModel:
     """A trained world model driven by raw actions (an ``adapted_world_model`` checkpoint from adaworld_robot: the
     AdaWorld variant or its action-agnostic twin): frame 0 is the current frame, frames 1.. its autoregressive
-    rollout over actions[:, 1:] from the context frames."""
+    rollout over actions[:, 1:] from the context frames. ``precision`` "auto" rolls out under bf16 autocast where the
+    CPU has bf16 arithmetic (AMX or AVX512-BF16: planning ~1.7x faster here, frames ~65 dB from fp32's), else in fp32."""
 
     def __init__(self, checkpoint: str, action_dim: int, threads: int | None = None, sampling_steps: int | None = None,
-                 seed: int = 0):
+                 seed: int = 0, precision: str = "auto"):
         import torch
 
         from adaworld_robot import loading
+        from adaworld_robot.train import resolve_precision
 
         self.torch = torch
+        self.autocast = resolve_precision(precision, torch.device("cpu"))
+        self.precision = "bf16" if self.autocast is not None else "fp32"
         if threads:
             torch.set_num_threads(threads)
         self.network = loading.load(checkpoint, expect="adapted_world_model")
@@ -130,9 +134,9 @@ class WorldModelPlanningModel:
         # the planner broadcasts one context over the batch (a read-only view): torch needs its own array
         context = torch.from_numpy(np.array(context_frames, dtype=np.float32))
         raw = torch.as_tensor(np.asarray(actions, dtype=np.float32))
-        with torch.inference_mode():
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.autocast is not None):
             rolled = self.network.rollout(context, raw[:, 1:], self.sampling_steps, self.generator)
-        return np.concatenate([np.asarray(context_frames[:, -1:], np.float32), rolled.numpy()], axis=1)
+        return np.concatenate([np.asarray(context_frames[:, -1:], np.float32), rolled.float().numpy()], axis=1)
 
 
 def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | None):

@@ -19,6 +19,7 @@ BUILTIN_MODELS = ("simulator", "random", "adaworld", "action-agnostic", "optical
 LEARNED_MODELS = {"adaworld": "latent", "action-agnostic": "zeros", "optical-flow": "flow"}
 PLANNERS = ("mppi", "cem")
 COSTS = ("protocol", "pixel_sse")
+PRECISIONS = ("auto", "fp32", "bf16")
 # A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
 CHECKPOINT_FAMILIES = {"Robosuite": "robosuite_push", "RoboDesk": "robodesk", "MetaWorld": "metaworld"}
 
@@ -49,6 +50,9 @@ class RunConfig:
                 "own process)"})
     address: str = field(default="", metadata={"help": "Ray cluster to join (auto: this machine's); default: start one"})
     sampling_steps: int = field(default=0, metadata={"help": "world-model denoising steps (0: the checkpoint's)"})
+    precision: str = field(default="auto", metadata={
+        "help": "world-model arithmetic: auto (bf16 autocast where the CPU has bf16, else fp32), fp32 or bf16; "
+                "each record says which ran"})
     tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
     out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
     gif: str = field(default="", metadata={"help": "folder for a GIF per episode: executed | predicted | goal"})
@@ -107,6 +111,8 @@ def validate(config: RunConfig) -> list[str]:
     from sim_envs import parallel
 
     parallel.check_backend(config.backend)
+    if config.precision not in PRECISIONS:
+        raise ValueError(f"precision: unknown {config.precision!r}; valid choices: {', '.join(PRECISIONS)}")
     for name in ("samples", "workers", "first_instances", "sampling_steps"):
         if getattr(config, name) < 0:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
@@ -147,7 +153,8 @@ class TaskModel:
             check_condition(config.model, path)
             self.checkpoint_hash = checkpoint_hash(path)
             self.model = WorldModelPlanningModel(path, action_dim, threads=config.workers or None,
-                                                 sampling_steps=config.sampling_steps or None)
+                                                 sampling_steps=config.sampling_steps or None,
+                                                 precision=config.precision)
         elif config.model != "random":
             from vp2_eval.models import load_user_model
 
@@ -253,6 +260,7 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         if result.planning_seconds else 0.0,
         "model_seconds": round(task_model.timed.seconds, 3) if task_model.model is not None else 0.0,
         "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
+        "precision": getattr(task_model.model, "precision", ""),  # a learned model's arithmetic, fp32 or bf16
         "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
         "samples": task_model.planner_config.samples if task_model.model else 0,
         "cost": task_model.cost_name if task_model.model else "none",
