@@ -75,8 +75,9 @@ class Attention(nn.Module):
 
 
 class FeedForward(nn.Sequential):
-    """Exact (erf) GELU: on this CPU torch's tanh approximation took 3x as long (23 vs 7.5 ms on 12,800 x 512), 17 % of a
-    planning call; checkpoints trained with the approximation predict the same frames with either (96 dB apart)."""
+    """Exact (erf) GELU: on an AVX2 CPU (AMD EPYC) torch's tanh approximation took 3x as long (23 vs 7.5 ms on
+    12,800 x 512), 17 % of a planning call; checkpoints trained with the approximation predict the same frames with
+    either (96 dB apart)."""
 
     def __init__(self, dim: int, ratio: int = 4):
         super().__init__(nn.Linear(dim, ratio * dim), nn.GELU(), nn.Linear(ratio * dim, dim))

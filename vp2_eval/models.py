@@ -107,7 +107,8 @@ class WorldModelPlanningModel:
     """A trained world model driven by raw actions (an ``adapted_world_model`` checkpoint from adaworld_robot: the
     AdaWorld variant or its action-agnostic twin): frame 0 is the current frame, frames 1.. its autoregressive
     rollout over actions[:, 1:] from the context frames. ``precision`` "auto" rolls out under bf16 autocast where the
-    CPU has bf16 arithmetic (AMX or AVX512-BF16: planning ~1.7x faster here, frames ~65 dB from fp32's), else in fp32."""
+    CPU has bf16 arithmetic (AMX or AVX512-BF16: planning 1.6x faster on a 2-core AMX Xeon, frames ~65 dB from
+    fp32's), else in fp32."""
 
     def __init__(self, checkpoint: str, action_dim: int, threads: int | None = None, sampling_steps: int | None = None,
                  seed: int = 0, precision: str = "auto"):
