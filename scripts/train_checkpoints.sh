@@ -38,6 +38,7 @@ WM="--data data/pretrain.hdf5 --dim 128 --blocks 4 --patch-size 8 --memory 4 --s
 train runs/lam train-lam --data data/pretrain.hdf5 --steps 3000 --batch-size 32
 train runs/wm_agnostic train-wm $WM --action-agnostic
 train runs/wm_adaworld train-wm $WM --lam runs/lam
+train runs/wm_flow train-wm $WM --condition flow  # the paper's optical-flow condition
 
 # 3. adaptation to raw actions (the paper's VP² setting: 1K steps, batch 32, lr 5e-4, pretrained weights at 0.1x)
 ROBODESK_DATA="data/robodesk_noise01.hdf5 data/robodesk_noise02.hdf5"
@@ -45,6 +46,7 @@ train runs/adaworld_push adapt --data data/robosuite_push.hdf5 --world-model run
 train runs/agnostic_push adapt --data data/robosuite_push.hdf5 --world-model runs/wm_agnostic
 train runs/adaworld_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_adaworld --lam runs/lam
 train runs/agnostic_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_agnostic
+train runs/flow_push adapt --data data/robosuite_push.hdf5 --world-model runs/wm_flow
 
 # 4. the RoboDesk success classifiers of the protocol's planning cost (tasks/classifiers/)
 for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
@@ -65,4 +67,6 @@ export_run runs/adaworld_push checkpoints/adaworld/robosuite_push
 export_run runs/adaworld_robodesk checkpoints/adaworld/robodesk
 export_run runs/agnostic_push checkpoints/action_agnostic/robosuite_push
 export_run runs/agnostic_robodesk checkpoints/action_agnostic/robodesk
+export_run runs/wm_flow checkpoints/pretrained/optical_flow
+export_run runs/flow_push checkpoints/optical_flow/robosuite_push
 du -sh checkpoints

@@ -35,3 +35,22 @@ def test_pixel_sse_sums_every_frame_and_checks_the_goal_size():
     np.testing.assert_allclose(pixel_sse(predicted, goal), [0.0, 0.25])
     with pytest.raises(ValueError, match="goal image has shape"):
         pixel_sse(predicted, np.zeros((32, 32, 3)))
+
+
+@pytest.mark.parametrize("model, family, action_dim", [
+    ("adaworld", "robosuite_push", 4), ("adaworld", "robodesk", 5), ("action-agnostic", "robosuite_push", 4),
+    ("action-agnostic", "robodesk", 5), ("optical-flow", "robosuite_push", 4)])
+def test_the_committed_checkpoints_load_under_their_model_names(model, family, action_dim):
+    """What `vp2-eval run --model M --checkpoint checkpoints/<M>` picks per task loads, with the right condition and
+    action space, and predicts frames from a context."""
+    import os
+
+    from vp2_eval.models import WorldModelPlanningModel
+    from vp2_eval.runner import check_condition
+
+    path = os.path.join(os.path.dirname(__file__), "..", "checkpoints", model.replace("-", "_"), family)
+    check_condition(model, path)
+    planning_model = WorldModelPlanningModel(path, action_dim, threads=1, sampling_steps=1)
+    context = np.random.default_rng(0).uniform(0, 1, (2, 2, 64, 64, 3)).astype(np.float32)  # as the planner gives it
+    frames = planning_model.predict(context, np.zeros((2, 3, action_dim), np.float32))
+    assert frames.shape == (2, 3, 64, 64, 3) and 0.0 <= frames.min() and frames.max() <= 1.0
