@@ -47,6 +47,7 @@ train runs/agnostic_push adapt --data data/robosuite_push.hdf5 --world-model run
 train runs/adaworld_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_adaworld --lam runs/lam
 train runs/agnostic_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_agnostic
 train runs/flow_push adapt --data data/robosuite_push.hdf5 --world-model runs/wm_flow
+train runs/flow_robodesk adapt --data $ROBODESK_DATA --world-model runs/wm_flow
 
 # 4. the RoboDesk success classifiers of the protocol's planning cost (tasks/classifiers/)
 for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
@@ -69,4 +70,5 @@ export_run runs/agnostic_push checkpoints/action_agnostic/robosuite_push
 export_run runs/agnostic_robodesk checkpoints/action_agnostic/robodesk
 export_run runs/wm_flow checkpoints/pretrained/optical_flow
 export_run runs/flow_push checkpoints/optical_flow/robosuite_push
+export_run runs/flow_robodesk checkpoints/optical_flow/robodesk
 du -sh checkpoints
