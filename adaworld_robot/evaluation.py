@@ -5,7 +5,8 @@ per predicted step, beside the copy-last-frame baseline (predicting that nothing
 controllability: the same rollout driven by another demo's actions, and ΔPSNR = PSNR with the demo's own actions minus
 with the other's (what a planner needs: a model that ignores its actions scores 0 however sharp its frames).
 Pretrained world models: the action-agnostic twin on its zero condition; latent-action (``--lam``) and flow ones on the
-conditions read from the demos themselves, the most an adapter could give them. LAM checkpoints: ΔPSNR
+conditions read from the demos themselves, the most an adapter could give them; with ``--lam``, adapted latent-action
+models are also rolled out on those latents in place of their MLP's (how much a better adapter could add). LAM checkpoints: ΔPSNR
 controllability (decoder PSNR with each pair's own latent action minus with another pair's).
 """
 from __future__ import annotations
@@ -34,7 +35,8 @@ class EvaluateRun:
     sampling_steps: int = field(default=0, metadata={"help": "denoising steps (0: the model's default)"})
     seed: int = field(default=0, metadata={"help": "seed of the sampler's noise"})
     lam: str = field(default="", metadata={"help": "LAM checkpoint: pretrained latent-action world models roll out "
-                                                  "on the latent actions it reads from the demos"})
+                                                  "on the latent actions it reads from the demos (adapted ones "
+                                                  "too, beside their MLP's)"})
     out: str = field(default="", metadata={"help": "write the results as JSON here too"})
 
 
@@ -149,6 +151,11 @@ def evaluate(run: EvaluateRun) -> dict:
                              f"{actions.shape[2]}-D ones")
         results["models"][label(path)] = rollout_scores(model, frames, actions, run.context, run.sampling_steps,
                                                         run.seed)
+        if config.get("action_condition") == "latent" and run.lam:
+            # the adapter's ceiling: the same world model on the latent actions the LAM reads from the demos
+            read = loading.load(run.lam, expect="lam").infer(frames)[:, run.context - 1:]
+            results["models"][f"{label(path)} on LAM latents"] = rollout_scores(
+                model.world_model, frames, read, run.context, run.sampling_steps, run.seed)
     if run.out:
         os.makedirs(os.path.dirname(os.path.abspath(run.out)) or ".", exist_ok=True)
         tmp = run.out + ".tmp"

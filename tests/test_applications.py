@@ -102,6 +102,23 @@ def test_a_pretrained_latent_action_model_is_evaluated_on_the_latents_its_lam_re
         evaluate(EvaluateRun(checkpoints=(trained["wm"],), data=(trained["video"],), horizon=3))
 
 
+def test_an_adapted_latent_action_model_is_also_scored_on_the_latents_its_lam_reads(trained, tmp_path):
+    from adaworld_robot.evaluation import EvaluateRun, evaluate
+
+    adapted = str(tmp_path / "adapted")
+    assert adaworld_main(["adapt", "--data", trained["video"], "--world-model", trained["wm"], "--lam", trained["lam"],
+                          "--steps", "2", "--adapter-fit-steps", "5", "--out", adapted, "--batch-size", "8",
+                          "--precision", "fp32", "--no-progress"]) == 0
+    models = evaluate(EvaluateRun(checkpoints=(adapted,), data=(trained["video"],), horizon=3, lam=trained["lam"],
+                                  demos=4))["models"]
+    (raw,) = [name for name in models if not name.endswith("on LAM latents")]
+    assert set(models) == {raw, f"{raw} on LAM latents"}
+    assert models[raw]["psnr_db"] != models[f"{raw} on LAM latents"]["psnr_db"]  # driven by other conditions
+    # without --lam, only the raw actions
+    assert list(evaluate(EvaluateRun(checkpoints=(adapted,), data=(trained["video"],), horizon=3, demos=4))["models"]) \
+        == [raw]
+
+
 def test_the_conditions_a_world_model_is_trained_on_are_kept_for_its_resume(trained, tmp_path):
     import os
 
