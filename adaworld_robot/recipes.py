@@ -47,6 +47,10 @@ class WorldModelRun:
     blocks: int = field(default=6, metadata={"help": "transformer blocks"})
     patch_size: int = field(default=8, metadata={"help": "pixels per patch side (8: 64 tokens, 16: 16 tokens)"})
     memory: int = field(default=4, metadata={"help": "history frames K (training draws 1..K)"})
+    train_log_sigma_mean: float = field(default=WorldModelConfig.train_log_sigma_mean, metadata={
+        "help": "training noise levels: ln σ ~ N(mean, std²)"})
+    train_log_sigma_std: float = field(default=WorldModelConfig.train_log_sigma_std, metadata={
+        "help": "... and std (a small std at mean 1.5 trains only near the σ_max = 5 where one-step sampling starts)"})
     limit_demos: int = field(default=0, metadata={"help": "use at most this many demos (0: all)"})
 
 
@@ -171,7 +175,9 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
         latents = cached_conditions(run.out, trajectories, "flow", lambda: infer_flow_conditions(trajectories.frames))
         action_dim = FLOW_DIM
     config = WorldModelConfig(backbone=run.backbone, dim=run.dim, blocks=run.blocks, patch_size=run.patch_size,
-                              memory=run.memory, action_dim=action_dim)
+                              memory=run.memory, action_dim=action_dim,
+                              train_log_sigma_mean=run.train_log_sigma_mean,
+                              train_log_sigma_std=run.train_log_sigma_std)
     sampler = ClipSampler(trajectories, length=config.memory + 1)
     record = {"kind": "world_model", "model": asdict(config), "data": list(run.data),
               "action_condition": condition, "lam": run.lam if condition == "latent" else None,

@@ -249,3 +249,16 @@ def test_optical_flow_conditions_a_world_model_and_its_adapter_is_fitted_onto_it
     assert record["action_condition"] == "flow" and record["adapter_fit_mse"] is not None
     assert adaworld_main(["train-wm", "--data", video, "--condition", "pixels", "--out", str(tmp_path / "x"),
                           *tiny]) == 2
+
+
+def test_the_training_noise_levels_are_train_wm_fields_that_the_checkpoint_and_its_adaptation_keep(video, tmp_path):
+    wm_out, adapted_out = str(tmp_path / "wm"), str(tmp_path / "adapted")
+    assert adaworld_main(["train-wm", "--data", video, "--action-agnostic", "--out", wm_out, "--steps", "2",
+                          "--batch-size", "4", "--dim", "32", "--blocks", "1", "--memory", "2", "--precision", "fp32",
+                          "--no-progress", "--train-log-sigma-mean", "1.5", "--train-log-sigma-std", "0.3"]) == 0
+    config = loading.load(wm_out, expect="world_model").config
+    assert (config.train_log_sigma_mean, config.train_log_sigma_std) == (1.5, 0.3)
+    assert adaworld_main(["adapt", "--data", video, "--world-model", wm_out, "--out", adapted_out, "--steps", "1",
+                          "--batch-size", "4", "--precision", "fp32", "--no-progress"]) == 0
+    adapted = loading.load(adapted_out, expect="adapted_world_model").world_model.config
+    assert (adapted.train_log_sigma_mean, adapted.train_log_sigma_std) == (1.5, 0.3)
