@@ -6,8 +6,8 @@ controllability: the same rollout driven by another demo's actions, and ΔPSNR =
 with the other's (what a planner needs: a model that ignores its actions scores 0 however sharp its frames).
 Pretrained world models: the action-agnostic twin on its zero condition; latent-action (``--lam``) and flow ones on the
 conditions read from the demos themselves, the most an adapter could give them; with ``--lam``, adapted latent-action
-models are also rolled out on those latents in place of their MLP's (how much a better adapter could add). LAM checkpoints: ΔPSNR
-controllability (decoder PSNR with each pair's own latent action minus with another pair's).
+models are also rolled out on those latents in place of their MLP's (how much a better adapter could add).
+LAM checkpoints: ΔPSNR controllability (decoder PSNR with each pair's own latent action minus with another pair's).
 """
 from __future__ import annotations
 
