@@ -95,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         run_type = COMMANDS[args.command][0]
         run, train = config_from_arguments(run_type, args), config_from_arguments(TrainConfig, args)
+        if train.threads:  # now, not in the trainer: reading the data's latent actions or flow comes first
+            import torch
+
+            torch.set_num_threads(train.threads)
         if args.command == "adaptation-curve":
             print(curves.format_curve(curves.adaptation_curve(run, train)))
             print(f"wrote {run.out}/curve.json and curve.png")

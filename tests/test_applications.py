@@ -119,6 +119,26 @@ def test_an_adapted_latent_action_model_is_also_scored_on_the_latents_its_lam_re
         == [raw]
 
 
+def test_threads_already_hold_while_adapt_reads_the_latent_actions(trained, tmp_path, monkeypatch):
+    """Beside another job, reading latents on every core instead of --threads ran several times slower."""
+    from adaworld_robot import recipes
+
+    seen = []
+    original = recipes.infer_latent_actions
+    monkeypatch.setattr(recipes, "infer_latent_actions",
+                        lambda *args, **kwargs: seen.append(torch.get_num_threads()) or original(*args, **kwargs))
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        assert adaworld_main(["adapt", "--data", trained["video"], "--world-model", trained["wm"], "--lam",
+                              trained["lam"], "--steps", "1", "--adapter-fit-steps", "1", "--threads", "1", "--out",
+                              str(tmp_path / "adapted"), "--batch-size", "4", "--precision", "fp32",
+                              "--no-progress"]) == 0
+    finally:
+        torch.set_num_threads(before)
+    assert seen == [1]
+
+
 def test_the_conditions_a_world_model_is_trained_on_are_kept_for_its_resume(trained, tmp_path):
     import os
 
