@@ -54,11 +54,21 @@ def label(path: str) -> str:
 
 
 def per_step_scores(predicted: torch.Tensor, real: torch.Tensor) -> dict[str, list[float]]:
-    """predicted, real: (D, N, H, W, 3) in [0, 1] -> mean PSNR and SSIM over demos per step."""
+    """predicted, real: (D, N, H, W, 3) in [0, 1] -> mean PSNR and SSIM over demos per step, and each demo's mean
+    over the steps (for paired comparisons between models on the same demos)."""
     d, n = real.shape[:2]
     flat_p, flat_r = predicted.reshape(d * n, *real.shape[2:]), real.reshape(d * n, *real.shape[2:])
-    return {"psnr_db": psnr(flat_p, flat_r).reshape(d, n).mean(0).tolist(),
-            "ssim": ssim(flat_p, flat_r).reshape(d, n).mean(0).tolist()}
+    psnr_db, ssim_value = psnr(flat_p, flat_r).reshape(d, n), ssim(flat_p, flat_r).reshape(d, n)
+    return {"psnr_db": psnr_db.mean(0).tolist(), "ssim": ssim_value.mean(0).tolist(),
+            "per_demo": {"psnr_db": psnr_db.mean(1).tolist(), "ssim": ssim_value.mean(1).tolist()}}
+
+
+def paired_difference(scores: dict, baseline: dict, metric: str) -> tuple[float, float, float]:
+    """Mean per-demo difference of ``metric`` (model minus baseline, same demos and sampler noise), its standard
+    error, and the share of demos where the model is ahead."""
+    difference = np.subtract(scores["per_demo"][metric], baseline["per_demo"][metric])
+    error = float(difference.std(ddof=1) / np.sqrt(len(difference))) if len(difference) > 1 else float("nan")
+    return float(difference.mean()), error, float(np.mean(difference > 0))
 
 
 @torch.no_grad()
@@ -178,6 +188,12 @@ def format_results(results: dict) -> str:
                                               for n in names))
     lines.append(f"{'mean':>4} " + " ".join(f"{np.mean(rollouts[n]['psnr_db']):>19.2f} / "
                                             f"{np.mean(rollouts[n]['ssim']):.3f}" for n in names))
+    compared = [n for n in names[1:] if "per_demo" in rollouts[n]]
+    for name in compared[1:]:  # paired, against the first model given
+        psnr_diff, ssim_diff = (paired_difference(rollouts[name], rollouts[compared[0]], m) for m in ("psnr_db", "ssim"))
+        lines.append(f"{name} minus {compared[0]}, paired over the demos: PSNR {psnr_diff[0]:+.2f} ± "
+                     f"{psnr_diff[1]:.2f} dB (SE; ahead on {100 * psnr_diff[2]:.0f} % of demos), SSIM "
+                     f"{ssim_diff[0]:+.3f} ± {ssim_diff[1]:.3f} ({100 * ssim_diff[2]:.0f} %)")
     for name, scores in results["models"].items():
         if "psnr_other_actions_db" in scores:
             lines.append(f"{name}: mean PSNR {np.mean(scores['psnr_db']):.2f} dB with the demos' own actions, "

@@ -103,20 +103,31 @@ def test_a_pretrained_latent_action_model_is_evaluated_on_the_latents_its_lam_re
 
 
 def test_an_adapted_latent_action_model_is_also_scored_on_the_latents_its_lam_reads(trained, tmp_path):
-    from adaworld_robot.evaluation import EvaluateRun, evaluate
+    from adaworld_robot.evaluation import EvaluateRun, evaluate, format_results
 
     adapted = str(tmp_path / "adapted")
     assert adaworld_main(["adapt", "--data", trained["video"], "--world-model", trained["wm"], "--lam", trained["lam"],
                           "--steps", "2", "--adapter-fit-steps", "5", "--out", adapted, "--batch-size", "8",
                           "--precision", "fp32", "--no-progress"]) == 0
-    models = evaluate(EvaluateRun(checkpoints=(adapted,), data=(trained["video"],), horizon=3, lam=trained["lam"],
-                                  demos=4))["models"]
+    results = evaluate(EvaluateRun(checkpoints=(adapted,), data=(trained["video"],), horizon=3, lam=trained["lam"],
+                                   demos=4))
+    models = results["models"]
     (raw,) = [name for name in models if not name.endswith("on LAM latents")]
     assert set(models) == {raw, f"{raw} on LAM latents"}
+    assert f"{raw} on LAM latents minus {raw}, paired over the demos" in format_results(results)
     assert models[raw]["psnr_db"] != models[f"{raw} on LAM latents"]["psnr_db"]  # driven by other conditions
     # without --lam, only the raw actions
     assert list(evaluate(EvaluateRun(checkpoints=(adapted,), data=(trained["video"],), horizon=3, demos=4))["models"]) \
         == [raw]
+
+
+def test_a_paired_difference_is_the_mean_per_demo_gap_with_its_standard_error():
+    from adaworld_robot.evaluation import paired_difference
+
+    model, baseline = {"per_demo": {"psnr_db": [2.0, 3.0, 4.0]}}, {"per_demo": {"psnr_db": [1.0, 1.0, 5.0]}}
+    mean, error, ahead = paired_difference(model, baseline, "psnr_db")  # differences 1, 2, -1
+    assert mean == pytest.approx(2 / 3) and error == pytest.approx(1.5275 / 3 ** 0.5, rel=1e-3)
+    assert ahead == pytest.approx(2 / 3)
 
 
 def test_threads_already_hold_while_adapt_reads_the_latent_actions(trained, tmp_path, monkeypatch):
