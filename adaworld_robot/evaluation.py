@@ -118,6 +118,13 @@ def evaluate(run: EvaluateRun) -> dict:
                "copy_last_frame": per_step_scores(
                    frames[:, run.context - 1:run.context].float().div(255.0).expand_as(real).contiguous(), real),
                "models": {}}
+    read_by_lam: list[torch.Tensor] = []  # the LAM's latents of these demos, read once for every checkpoint
+
+    def lam_latents() -> torch.Tensor:
+        if not read_by_lam:
+            read_by_lam.append(loading.load(run.lam, expect="lam").infer(frames))
+        return read_by_lam[0]
+
     for path in run.checkpoints:
         config = checkpoints.read_config(path)
         kind = config.get("kind")
@@ -148,7 +155,7 @@ def evaluate(run: EvaluateRun) -> dict:
                 raise ValueError(f"{path}: a latent-action world model rolls out on the demos' latent actions; give "
                                  "--lam (or evaluate its adapted checkpoint)")
             else:
-                read = loading.load(run.lam, expect="lam").infer(frames)
+                read = lam_latents()
             # the upper bound of adaptation: the conditions the video itself gives, and another demo's
             results["models"][label(path)] = rollout_scores(model, frames, read[:, run.context - 1:], run.context,
                                                             run.sampling_steps, run.seed)
@@ -163,7 +170,7 @@ def evaluate(run: EvaluateRun) -> dict:
                                                         run.seed)
         if config.get("action_condition") == "latent" and run.lam:
             # the adapter's ceiling: the same world model on the latent actions the LAM reads from the demos
-            read = loading.load(run.lam, expect="lam").infer(frames)[:, run.context - 1:]
+            read = lam_latents()[:, run.context - 1:]
             results["models"][f"{label(path)} on LAM latents"] = rollout_scores(
                 model.world_model, frames, read, run.context, run.sampling_steps, run.seed)
     if run.out:
