@@ -26,6 +26,7 @@ from adaworld_robot import checkpoints, loading
 from adaworld_robot.data import FRAME_SHAPE, ClipSampler, DataError, load_trajectories
 from adaworld_robot.lam import to_unit_range
 from adaworld_robot.metrics import psnr
+from adaworld_robot.recipes import LATENT_CONDITIONS
 
 
 @dataclass
@@ -71,8 +72,9 @@ def _load_pair(lam_path: str, world_model_path: str):
     lam = loading.load(lam_path, expect="lam").eval()
     world_model = loading.load(world_model_path, expect="world_model").eval()
     condition = checkpoints.read_config(world_model_path).get("action_condition")
-    if condition != "latent":
-        raise ValueError(f"{world_model_path} is an action-agnostic world model; transfer needs a latent-action one")
+    if condition not in LATENT_CONDITIONS:
+        raise ValueError(f"{world_model_path} is a {condition!r}-conditioned world model; transfer needs a latent-action "
+                         "one")
     if world_model.config.action_dim != lam.config.latent_dim:
         raise ValueError(f"{world_model_path} takes {world_model.config.action_dim}-d actions; {lam_path} gives "
                          f"{lam.config.latent_dim}-d latents")

@@ -21,6 +21,7 @@ import torch
 from adaworld_robot import checkpoints, loading
 from adaworld_robot.data import DataError, load_trajectories
 from adaworld_robot.metrics import psnr, ssim
+from adaworld_robot.recipes import LATENT_CONDITIONS
 
 
 @dataclass
@@ -41,7 +42,8 @@ class EvaluateRun:
     out: str = field(default="", metadata={"help": "write the results as JSON here too"})
 
 
-CONDITION_NAMES = {"latent": "adaworld", "flow": "optical-flow", "zeros": "action-agnostic"}
+CONDITION_NAMES = {"latent": "adaworld", "discrete": "adaworld-discrete", "flow": "optical-flow",
+                   "zeros": "action-agnostic"}
 
 
 def label(path: str) -> str:
@@ -173,7 +175,7 @@ def evaluate(run: EvaluateRun) -> dict:
                              f"{actions.shape[2]}-D ones")
         results["models"][label(path)] = rollout_scores(model, frames, actions, run.context, run.sampling_steps,
                                                         run.seed)
-        if config.get("action_condition") == "latent" and run.lam:
+        if config.get("action_condition") in LATENT_CONDITIONS and run.lam:
             # the adapter's ceiling: the same world model on the latent actions the LAM reads from the demos
             read = lam_latents()[:, run.context - 1:]
             results["models"][f"{label(path)} on LAM latents"] = rollout_scores(

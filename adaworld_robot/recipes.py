@@ -32,6 +32,9 @@ class LAMRun:
 
 
 CONDITIONS = ("latent", "flow", "zeros")  # LAM latent actions (AdaWorld), optical flow, none (action-agnostic)
+# what a checkpoint records: "latent" becomes "discrete" when the LAM's latent is its 8-code VQ (the paper's
+# discrete condition), so every record and table tells the two latent-action models apart
+LATENT_CONDITIONS = ("latent", "discrete")
 
 
 @dataclass
@@ -171,6 +174,7 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
         latents = cached_conditions(run.out, trajectories, f"latent:{_file_digest(lam_weights)}",
                                     lambda: infer_latent_actions(lam, trajectories))
         action_dim = lam.config.latent_dim
+        condition = "discrete" if lam.config.discrete else "latent"
     elif condition == "flow":
         latents = cached_conditions(run.out, trajectories, "flow", lambda: infer_flow_conditions(trajectories.frames))
         action_dim = FLOW_DIM
@@ -180,7 +184,7 @@ def train_world_model(run: WorldModelRun, train: TrainConfig) -> list[dict]:
                               train_log_sigma_std=run.train_log_sigma_std)
     sampler = ClipSampler(trajectories, length=config.memory + 1)
     record = {"kind": "world_model", "model": asdict(config), "data": list(run.data),
-              "action_condition": condition, "lam": run.lam if condition == "latent" else None,
+              "action_condition": condition, "lam": run.lam if condition in LATENT_CONDITIONS else None,
               "train": train_config_record(train)}
     trainer = Trainer(run.out, WorldModel(config), _world_model_sampler(sampler, latents, config.action_dim), train,
                       record)
@@ -202,7 +206,7 @@ def adaptation_setup(run: AdaptRun, train: TrainConfig) -> tuple[AdaptedWorldMod
     adapter = ActionAdapter(AdapterConfig(action_dim=trajectories.action_dim,
                                           latent_dim=world_model.config.action_dim))
     fitted_mse = None
-    if base["action_condition"] in ("latent", "flow"):  # fit the MLP onto the condition pretraining used
+    if base["action_condition"] in (*LATENT_CONDITIONS, "flow"):  # fit the MLP onto the condition pretraining used
         count = len(trajectories.frames)
         chosen = np.sort(np.random.default_rng(train.seed).permutation(count)[:run.adapter_fit_demos or count])
         fit = Trajectories([trajectories.frames[i] for i in chosen], [trajectories.actions[i] for i in chosen],

@@ -256,6 +256,27 @@ def test_optical_flow_conditions_a_world_model_and_its_adapter_is_fitted_onto_it
                           *tiny]) == 2
 
 
+def test_a_world_model_on_a_discrete_lam_is_recorded_and_planned_as_the_discrete_condition(video, tmp_path):
+    """The paper's discrete condition: the same recipe on an 8-code VQ LAM; its checkpoints say "discrete", so
+    `vp2-eval run` labels them adaworld-discrete and refuses them under the continuous model's name."""
+    from vp2_eval.runner import check_condition
+
+    lam, wm_out, adapted_out = str(tmp_path / "lam"), str(tmp_path / "wm"), str(tmp_path / "adapted")
+    assert adaworld_main(["train-lam", "--data", video, "--out", lam, "--steps", "2", "--discrete", *LAM_ARGS]) == 0
+    assert adaworld_main(["train-wm", "--data", video, "--lam", lam, "--out", wm_out, "--steps", "2", "--batch-size",
+                          "4", "--dim", "32", "--blocks", "1", "--memory", "2", "--precision", "fp32",
+                          "--no-progress"]) == 0
+    assert checkpoints.read_config(wm_out)["action_condition"] == "discrete"
+    assert adaworld_main(["adapt", "--data", video, "--world-model", wm_out, "--lam", lam, "--out", adapted_out,
+                          "--steps", "1", "--batch-size", "4", "--adapter-fit-steps", "5", "--precision", "fp32",
+                          "--no-progress"]) == 0
+    record = checkpoints.read_config(adapted_out)
+    assert record["action_condition"] == "discrete" and record["adapter_fit_mse"] is not None
+    check_condition("adaworld-discrete", adapted_out)
+    with pytest.raises(ValueError, match="use --model adaworld-discrete"):
+        check_condition("adaworld", adapted_out)
+
+
 def test_the_training_noise_levels_are_train_wm_fields_that_the_checkpoint_and_its_adaptation_keep(video, tmp_path):
     wm_out, adapted_out = str(tmp_path / "wm"), str(tmp_path / "adapted")
     assert adaworld_main(["train-wm", "--data", video, "--action-agnostic", "--out", wm_out, "--steps", "2",

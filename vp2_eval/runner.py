@@ -14,9 +14,10 @@ from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, epi
                               stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
 
-BUILTIN_MODELS = ("simulator", "random", "adaworld", "action-agnostic", "optical-flow")
+BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "action-agnostic", "optical-flow")
 # the learned models, by the condition their world model was pretrained on (the checkpoint's action_condition)
-LEARNED_MODELS = {"adaworld": "latent", "action-agnostic": "zeros", "optical-flow": "flow"}
+LEARNED_MODELS = {"adaworld": "latent", "adaworld-discrete": "discrete", "action-agnostic": "zeros",
+                  "optical-flow": "flow"}
 PLANNERS = ("mppi", "cem")
 COSTS = ("protocol", "pixel_sse")
 PRECISIONS = ("auto", "fp32", "bf16")
