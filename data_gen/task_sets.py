@@ -76,6 +76,21 @@ def instance_seed(suite_seed: int, env_id: str, index: int, attempt: int) -> int
 GOAL_SEARCH_STEPS = {"vp2/RoboDesk-OpenSlide-v1": 2 * EPISODE_STEPS}
 
 
+def scripted_run(env, policy, seed: int, index: int, steps: int):
+    """The noise-free scripted run an instance is made from: reset with the seed, then up to ``steps`` scripted
+    steps, ending at the first solved state of a success-defined task. Yields (observation, action) after the
+    reset (action None) and after every step; the env holds the matching state at each yield."""
+    observation, _ = env.reset(seed=seed)
+    policy.reset(env, np.random.default_rng(seed), index)
+    yield observation, None
+    for _ in range(steps):
+        action = np.asarray(policy.act(env, observation), dtype=np.float32)
+        observation, *_ = env.step(action)
+        yield observation, action
+        if not env.unwrapped.goal_conditioned and env.unwrapped.success():
+            return
+
+
 def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_attempts: int) -> TaskInstance:
     """The first seed whose scripted run gives a usable goal. Goal-conditioned tasks (robosuite push) take the final
     state if the policy accepts the push; success-defined tasks take the first solved state, so the goal image
@@ -83,22 +98,17 @@ def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_att
     unwrapped = env.unwrapped
     for attempt in range(max_attempts):
         seed = instance_seed(suite_seed, env_id, index, attempt)
-        observation, _ = env.reset(seed=seed)
-        policy.reset(env, np.random.default_rng(seed), index)
+        run = scripted_run(env, policy, seed, index, GOAL_SEARCH_STEPS.get(env_id, EPISODE_STEPS))
+        next(run)
         initial = unwrapped.get_state()
-        goal = None
         try:
-            for _ in range(GOAL_SEARCH_STEPS.get(env_id, EPISODE_STEPS)):
-                observation, *_ = env.step(np.asarray(policy.act(env, observation), dtype=np.float32))
-                if not unwrapped.goal_conditioned and unwrapped.success():
-                    goal = unwrapped.get_state()
-                    break
+            for _ in run:
+                pass
         except SimulationUnstableError:
             continue  # never a goal: try the next seed
-        if unwrapped.goal_conditioned and policy.accept(env, initial):
-            goal = unwrapped.get_state()
-        if goal is not None:
-            return TaskInstance(env_id, index, seed, initial, goal, env.render())
+        usable = policy.accept(env, initial) if unwrapped.goal_conditioned else unwrapped.success()
+        if usable:
+            return TaskInstance(env_id, index, seed, initial, unwrapped.get_state(), env.render())
     raise TaskSetError(f"{env_id} instance {index}: the scripted policy found no usable goal in {max_attempts} seeds")
 
 

@@ -71,8 +71,12 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float | None:
 
 def psnr_per_step(predicted: np.ndarray, true: np.ndarray) -> np.ndarray:
     """(S, N, H, W, 3) in [0, 1] each -> (N,) mean over sequences of each frame's PSNR."""
-    mse = ((predicted - true) ** 2).reshape(*predicted.shape[:2], -1).mean(axis=2)
-    return (10 * np.log10(1.0 / np.maximum(mse, 1e-10))).mean(axis=0)
+    import torch
+
+    from adaworld_robot.metrics import psnr
+
+    per_frame = psnr(torch.as_tensor(predicted).flatten(0, 1), torch.as_tensor(true).flatten(0, 1))
+    return per_frame.reshape(predicted.shape[:2]).mean(dim=0).numpy()
 
 
 def compare_call(model_costs: np.ndarray, true_costs: np.ndarray, outcome: np.ndarray, solved: np.ndarray) -> dict:
@@ -99,20 +103,15 @@ def scripted_states(env, instance, steps: int) -> tuple[list[np.ndarray], list[n
     """States, frames and actions of the noise-free scripted run that made the instance's goal (as data-gen tasks
     ran it: from the instance seed's reset, until solved or ``steps``)."""
     from data_gen.policies import NoiseConfig, make_policy
+    from data_gen.task_sets import scripted_run
 
     policy = make_policy("scripted", instance.env_id, NoiseConfig())
-    observation, _ = env.reset(seed=instance.seed)
-    unwrapped = env.unwrapped
-    policy.reset(env, np.random.default_rng(instance.seed), instance.index)
-    states, frames, actions = [unwrapped.get_state()], [observation["image"]], []
-    for _ in range(steps):
-        action = np.asarray(policy.act(env, observation), dtype=np.float32)
-        observation, *_ = env.step(action)
-        states.append(unwrapped.get_state())
+    states, frames, actions = [], [], []
+    for observation, action in scripted_run(env, policy, instance.seed, instance.index, steps):
+        states.append(env.unwrapped.get_state())
         frames.append(observation["image"])
-        actions.append(action)
-        if not unwrapped.goal_conditioned and unwrapped.success():
-            break
+        if action is not None:
+            actions.append(action)
     return states, frames, actions
 
 
