@@ -4,7 +4,10 @@ Encoder: two consecutive frames cut into 8×8 patches, a learnable action token 
 embedding, L spatiotemporal blocks; the second frame's action token gives μ and log σ of a 32-d latent action.
 Decoder: a spatial transformer that predicts frame t+1 in pixels from frame t's patches and the latent action.
 β-VAE objective: reconstruction + β·KL (β = 2e-4, the paper's, against a pixel-summed likelihood). ``discrete=True``
-swaps the Gaussian for an 8-code VQ codebook (the paper's "discrete condition" baseline).
+swaps the Gaussian for an 8-code VQ codebook (the paper's "discrete condition" baseline), with dead codes restarted
+in training: codes drawn as N(0, 0.5²) lie far from the encoder's first outputs, the nearest one takes every clip and the
+others never move (measured on the pretraining corpus: one code of 8 used after 1,250 steps, perplexity 1.00), so a
+code whose share of recent batches falls below ``dead_code_share`` is moved onto a random clip's encoding.
 
 Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
 square video (an 8×8 square each action moves by up to 6 pixels; dim 64, 2 + 2 blocks, 400 steps of batch 32) ΔPSNR
@@ -40,6 +43,8 @@ class LAMConfig:
     discrete: bool = False
     codebook_size: int = 8
     commitment: float = 0.25
+    dead_code_share: float = 0.01  # discrete: restart a code used by less than this share of recent clips
+    code_usage_decay: float = 0.99  # ... its share an exponential average over training batches
     difference_input: bool = True  # deviation: see the module docstring
     position_scale: float = 0.02  # deviation: see the module docstring
 
@@ -125,6 +130,8 @@ class LatentActionModel(nn.Module):
         self.decoder = LatentActionDecoder(self.config)
         if self.config.discrete:
             self.codebook = nn.Parameter(torch.randn(self.config.codebook_size, self.config.latent_dim) * 0.5)
+            size = self.config.codebook_size
+            self.register_buffer("code_usage", torch.full((size,), 1.0 / size))  # each code's recent share
 
     def quantize(self, mu: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Nearest code (straight-through gradient), its index, and the VQ loss (codebook + commitment)."""
@@ -133,6 +140,21 @@ class LatentActionModel(nn.Module):
         code = self.codebook[index]
         loss = F.mse_loss(code, mu.detach()) + self.config.commitment * F.mse_loss(mu, code.detach())
         return mu + (code - mu).detach(), index, loss
+
+    @torch.no_grad()
+    def restart_dead_codes(self, mu: torch.Tensor, index: torch.Tensor) -> None:
+        """Track each code's share of the batches; move the codes below ``dead_code_share`` onto random encodings
+        of this batch. Under torch.distributed rank 0's codebook is then everyone's, so the ranks stay one model."""
+        share = torch.bincount(index, minlength=self.config.codebook_size).float() / len(index)
+        self.code_usage.mul_(self.config.code_usage_decay).add_(share, alpha=1 - self.config.code_usage_decay)
+        dead = (self.code_usage < self.config.dead_code_share).nonzero().flatten()
+        if len(dead):
+            picks = torch.randint(len(mu), (len(dead),), device=mu.device)
+            self.codebook.data[dead] = mu[picks].detach().to(self.codebook.dtype)
+            self.code_usage[dead] = 1.0 / self.config.codebook_size
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            torch.distributed.broadcast(self.codebook.data, 0)
+            torch.distributed.broadcast(self.code_usage, 0)
 
     @torch.no_grad()
     def infer(self, frames: torch.Tensor) -> torch.Tensor:
@@ -151,7 +173,9 @@ class LatentActionModel(nn.Module):
         x = to_unit_range(batch["frames"])
         mu, log_sigma = self.encoder(x)
         if self.config.discrete:
-            latent, _, regulariser = self.quantize(mu)
+            latent, index, regulariser = self.quantize(mu)
+            if self.training:
+                self.restart_dead_codes(mu, index)
             kl = torch.zeros((), device=x.device)
         else:
             latent = mu + torch.randn_like(mu) * log_sigma.exp() if self.training else mu
@@ -163,7 +187,11 @@ class LatentActionModel(nn.Module):
         prediction = self.decoder(x[:, 0], latent)
         reconstruction = F.mse_loss(prediction, x[:, 1])
         loss = reconstruction + regulariser
-        return loss, {"loss": loss.item(), "reconstruction_mse": reconstruction.item(), "kl": kl.item()}
+        logs = {"loss": loss.item(), "reconstruction_mse": reconstruction.item(), "kl": kl.item()}
+        if self.config.discrete:  # how many codes recent batches use, in effect (1: collapsed; codebook_size: all)
+            share = self.code_usage.clamp_min(1e-12)
+            logs["code_perplexity"] = float(torch.exp(-(share * share.log()).sum()))
+        return loss, logs
 
     @torch.no_grad()
     def controllability(self, pair: torch.Tensor) -> dict[str, float]:

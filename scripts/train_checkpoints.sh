@@ -39,6 +39,9 @@ train runs/lam train-lam --data data/pretrain.hdf5 --steps 3000 --batch-size 32
 train runs/wm_agnostic train-wm $WM --action-agnostic
 train runs/wm_adaworld train-wm $WM --lam runs/lam
 train runs/wm_flow train-wm $WM --condition flow  # the paper's optical-flow condition
+# the paper's discrete condition: the same recipe on an 8-code VQ LAM (its checkpoints record "discrete")
+train runs/lam_discrete train-lam --data data/pretrain.hdf5 --steps 3000 --batch-size 32 --discrete
+train runs/wm_discrete train-wm $WM --lam runs/lam_discrete
 
 # 3. adaptation to raw actions: the paper's VP² setting (batch 32, lr 5e-4, pretrained weights at 0.1x) but 4,000
 # steps, not its 1K: these CPU-scale models are still far from converged after 1K, and there the twin led AdaWorld
@@ -51,6 +54,9 @@ train runs/adaworld_robodesk adapt $ADAPT --data $ROBODESK_DATA --world-model ru
 train runs/agnostic_robodesk adapt $ADAPT --data $ROBODESK_DATA --world-model runs/wm_agnostic
 train runs/flow_push adapt $ADAPT --data data/robosuite_push.hdf5 --world-model runs/wm_flow
 train runs/flow_robodesk adapt $ADAPT --data $ROBODESK_DATA --world-model runs/wm_flow
+train runs/discrete_push adapt $ADAPT --data data/robosuite_push.hdf5 --world-model runs/wm_discrete \
+  --lam runs/lam_discrete
+train runs/discrete_robodesk adapt $ADAPT --data $ROBODESK_DATA --world-model runs/wm_discrete --lam runs/lam_discrete
 
 # 4. the RoboDesk success classifiers of the protocol's planning cost (tasks/classifiers/)
 for task in PushRed PushGreen PushBlue OpenSlide OpenDrawer UprightBlockOffTable FlatBlockOffTable; do
@@ -74,4 +80,7 @@ export_run runs/agnostic_robodesk checkpoints/action_agnostic/robodesk
 export_run runs/wm_flow checkpoints/pretrained/optical_flow
 export_run runs/flow_push checkpoints/optical_flow/robosuite_push
 export_run runs/flow_robodesk checkpoints/optical_flow/robodesk
+# the discrete row's adapted models only (its LAM and pretrained model stay in runs/: checkpoints/ holds ~71 MB)
+export_run runs/discrete_push checkpoints/adaworld_discrete/robosuite_push
+export_run runs/discrete_robodesk checkpoints/adaworld_discrete/robodesk
 du -sh checkpoints

@@ -12,7 +12,7 @@ import torch
 from adaworld_robot import checkpoints, loading
 from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig, fit_adapter
 from adaworld_robot.cli import main as adaworld_main
-from adaworld_robot.lam import LAMConfig, LatentActionModel
+from adaworld_robot.lam import LAMConfig, LatentActionModel, to_unit_range
 from adaworld_robot.world_model import WorldModel, WorldModelConfig
 
 TINY_LAM = LAMConfig(dim=32, heads=2, encoder_blocks=1, decoder_blocks=1)
@@ -100,6 +100,24 @@ def test_discrete_lam_uses_its_codebook():
     assert model.codebook.grad is not None
     codes = model.infer(torch.randint(0, 256, (1, 6, 64, 64, 3), dtype=torch.uint8))[0]
     assert all(any(torch.equal(c, k) for k in model.codebook) for c in codes)
+
+
+def test_discrete_lam_restarts_codes_no_clip_uses():
+    """Codes far from every encoding (as the N(0, 0.5²) draw is from the encoder's first outputs) would never be
+    chosen: training moves them onto encodings of the batch, so clips spread over several codes."""
+    torch.manual_seed(0)
+    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "code_usage_decay": 0.5}))
+    frames = torch.randint(0, 256, (16, 2, 64, 64, 3), dtype=torch.uint8)
+    with torch.no_grad():
+        model.codebook[1:] = 100.0  # every clip's nearest code is code 0
+    model.eval()
+    assert model.quantize(model.encoder(to_unit_range(frames))[0])[1].unique().numel() == 1
+    model.train()
+    for _ in range(8):
+        _, logs = model({"frames": frames})
+    model.eval()
+    assert model.quantize(model.encoder(to_unit_range(frames))[0])[1].unique().numel() > 1
+    assert logs["code_perplexity"] > 1.5
 
 
 @pytest.mark.parametrize("backbone", ["stacked", "spatiotemporal"])
