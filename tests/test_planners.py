@@ -59,16 +59,21 @@ def test_mppi_weights_match_hand_computed_values():
     np.testing.assert_allclose(weights, expected / expected.sum())
 
 
-def test_correlated_noise_follows_the_recursion():
-    rng = np.random.default_rng(0)
+def test_correlated_noise_follows_vp2s_recursion():
+    """VP²'s sampler: the first step at the full σ, then n_t = β·n_{t-1} + (1-β)·ε_t·σ; first_scale 1-β is the
+    recursion from n_{-1} = 0 that this package drew before."""
     std = np.array([0.5, 0.0])
-    noise = correlated_noise(rng, 3, 4, std, beta=0.5)
     epsilon = np.random.default_rng(0).standard_normal((3, 4, 2))
-    expected = np.zeros((3, 2))
-    for t in range(4):
-        expected = 0.5 * expected + 0.5 * epsilon[:, t] * std
-        np.testing.assert_allclose(noise[:, t], expected)
-    assert (noise[..., 1] == 0).all(), "a zero std dimension never moves (the robosuite gripper)"
+    for first_scale in (1.0, 0.5):
+        noise = correlated_noise(np.random.default_rng(0), 3, 4, std, beta=0.5, first_scale=first_scale)
+        expected = first_scale * epsilon[:, 0] * std
+        np.testing.assert_allclose(noise[:, 0], expected)
+        for t in range(1, 4):
+            expected = 0.5 * expected + 0.5 * epsilon[:, t] * std
+            np.testing.assert_allclose(noise[:, t], expected)
+        assert (noise[..., 1] == 0).all(), "a zero std dimension never moves (the robosuite gripper)"
+    np.testing.assert_allclose(correlated_noise(np.random.default_rng(0), 3, 4, std, beta=0.5)[:, 0],
+                               epsilon[:, 0] * std)  # VP²'s is the default
 
 
 def test_mppi_mean_is_the_weighted_average_of_the_samples():

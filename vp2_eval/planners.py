@@ -28,6 +28,7 @@ class MPPIConfig:
     horizon: int = 10
     noise_std: tuple[float, ...] = (0.5, 0.5, 0.5, 0.0)  # robosuite: the gripper never moves
     noise_beta: float = 0.5
+    first_noise_scale: float = 1.0  # n_0 = this·ε_0·σ (VP²'s: 1; before 2026-12-15 this package drew 1-β = 0.5)
     gamma: float = 0.05
     action_low: float = -1.0
     action_high: float = 1.0
@@ -51,12 +52,16 @@ def warm_start(previous_mean: np.ndarray | None, horizon: int, action_dim: int) 
     return np.concatenate([previous_mean[1:], previous_mean[-1:]], axis=0)
 
 
-def correlated_noise(rng: np.random.Generator, samples: int, horizon: int, std: np.ndarray, beta: float) -> np.ndarray:
-    """(samples, horizon, A) noise with n_t = β·n_{t-1} + (1-β)·ε_t·σ, n_{-1} = 0."""
+def correlated_noise(rng: np.random.Generator, samples: int, horizon: int, std: np.ndarray, beta: float,
+                     first_scale: float = 1.0) -> np.ndarray:
+    """(samples, horizon, A) noise with n_0 = first_scale·ε_0·σ, then n_t = β·n_{t-1} + (1-β)·ε_t·σ. VP²'s sampler
+    draws the first step at the full σ (first_scale 1): its samples reach twice as far in the first steps as a
+    recursion started from n_{-1} = 0 (first_scale 1-β, what this package drew before 2026-12-15)."""
     epsilon = rng.standard_normal((samples, horizon, len(std)))
     noise = np.zeros_like(epsilon)
-    previous = np.zeros((samples, len(std)))
-    for t in range(horizon):
+    previous = first_scale * epsilon[:, 0] * std
+    noise[:, 0] = previous
+    for t in range(1, horizon):
         previous = beta * previous + (1 - beta) * epsilon[:, t] * std
         noise[:, t] = previous
     return noise
@@ -71,7 +76,7 @@ def mppi_weights(rewards: np.ndarray, gamma: float) -> np.ndarray:
 def mppi_samples(mean: np.ndarray, config: MPPIConfig, rng: np.random.Generator) -> np.ndarray:
     """One round's (samples, horizon, A) action sequences around ``mean``, clipped to the action bounds."""
     std = np.asarray(config.noise_std, dtype=np.float64)
-    noise = correlated_noise(rng, config.samples, config.horizon, std, config.noise_beta)
+    noise = correlated_noise(rng, config.samples, config.horizon, std, config.noise_beta, config.first_noise_scale)
     return np.clip(mean[None] + noise, config.action_low, config.action_high)
 
 

@@ -41,6 +41,9 @@ class RunConfig:
     planner: str = field(default="mppi", metadata={"help": f"{', '.join(PLANNERS)}"})
     samples: int = field(default=0, metadata={"help": "action sequences per plan (0: the protocol's 200, or 800 "
                                                      "for open_slide and open_drawer)"})
+    first_noise_scale: float = field(default=1.0, metadata={
+        "help": "MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; 0.5 reproduces results of this package "
+                "before 2026-12-15"})
     cost: str = field(default="protocol", metadata={
         "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
     workers: int = field(default=2, metadata={
@@ -132,6 +135,7 @@ class TaskModel:
         mppi = protocol_mppi(task, action_dim)
         if config.samples:
             mppi = replace(mppi, samples=config.samples)
+        mppi = replace(mppi, first_noise_scale=config.first_noise_scale)
         self.planner_config = mppi if config.planner == "mppi" else CEMConfig(
             samples=mppi.samples, initial_std=mppi.noise_std)
         self.cost, self.cost_name = pixel_sse, "pixel_sse"
@@ -265,6 +269,7 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         "torch_threads": getattr(task_model.model, "threads", 0),  # ... and its torch threads (0: no torch model)
         "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
         "samples": task_model.planner_config.samples if task_model.model else 0,
+        "first_noise_scale": config.first_noise_scale if task_model.model and config.planner == "mppi" else 0.0,
         "cost": task_model.cost_name if task_model.model else "none",
         "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed, "package_version": version("adaworld-robot"),
     }
