@@ -133,6 +133,29 @@ def test_a_resumed_run_refuses_records_of_another_configuration(tmp_path):
                       cost="pixel_sse", out=str(out), progress=False))
 
 
+def test_the_earlier_samplers_runs_resume_only_under_its_first_noise_scale(tmp_path):
+    """Files written before `first_noise_scale` existed (the first noise step at (1-β)·σ) take more episodes under
+    --first-noise-scale 0.5, hashed as they were; VP²'s sampler (the default) writes to another file."""
+    from dataclasses import asdict, replace
+
+    from vp2_eval.planners import MPPIConfig
+    from vp2_eval.results import stable_hash
+    from vp2_eval.runner import TaskModel
+
+    config = RunConfig(model="simulator", suite=(PUSH_RED,), workers=1, first_noise_scale=0.5)
+    earlier, default = TaskModel(config, PUSH_RED, 5), TaskModel(replace(config, first_noise_scale=1.0), PUSH_RED, 5)
+    try:
+        before_the_field = {k: v for k, v in asdict(earlier.planner_config).items() if k != "first_noise_scale"}
+        assert earlier.planner_config.first_noise_scale == 0.5 and "first_noise_scale" in asdict(MPPIConfig())
+        assert earlier.config_hash == stable_hash({
+            "protocol_version": PROTOCOL_VERSION, "model": "simulator", "checkpoint": "", "planner": "mppi",
+            "planner_config": before_the_field, "cost": earlier.cost_name, "sampling_steps": 0})
+        assert default.config_hash != earlier.config_hash
+    finally:
+        earlier.close()
+        default.close()
+
+
 def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "killed.jsonl"
     command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",

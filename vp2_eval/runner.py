@@ -19,6 +19,7 @@ BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "actio
 LEARNED_MODELS = {"adaworld": "latent", "adaworld-discrete": "discrete", "action-agnostic": "zeros",
                   "optical-flow": "flow"}
 PLANNERS = ("mppi", "cem")
+EARLIER_FIRST_NOISE_SCALE = 0.5  # MPPI's first noise step before 2026-12-15, (1-β)·σ (VP²'s sampler: 1)
 COSTS = ("protocol", "pixel_sse")
 PRECISIONS = ("auto", "fp32", "bf16")
 # A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
@@ -42,8 +43,8 @@ class RunConfig:
     samples: int = field(default=0, metadata={"help": "action sequences per plan (0: the protocol's 200, or 800 "
                                                      "for open_slide and open_drawer)"})
     first_noise_scale: float = field(default=1.0, metadata={
-        "help": "MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; 0.5 reproduces results of this package "
-                "before 2026-12-15"})
+        "help": f"MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; {EARLIER_FIRST_NOISE_SCALE} reproduces "
+                "(and resumes) results of this package before 2026-12-15"})
     cost: str = field(default="protocol", metadata={
         "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
     workers: int = field(default=2, metadata={
@@ -167,10 +168,13 @@ class TaskModel:
             self.checkpoint_hash = checkpoint_hash(path) if path and os.path.isdir(path) else ""
             self.model = load_user_model(config.model, task, action_dim, path)
         planner = None if self.model is None else config.planner
+        hashed_planner = asdict(self.planner_config) if planner else None
+        if hashed_planner and hashed_planner.get("first_noise_scale") == EARLIER_FIRST_NOISE_SCALE:
+            del hashed_planner["first_noise_scale"]  # hashed as before the field: those runs resume into their files
         self.config_hash = stable_hash({
             "protocol_version": PROTOCOL_VERSION, "model": config.model, "checkpoint": self.checkpoint_hash,
-            "planner": planner, "planner_config": asdict(self.planner_config) if planner else None,
-            "cost": self.cost_name, "sampling_steps": config.sampling_steps})
+            "planner": planner, "planner_config": hashed_planner, "cost": self.cost_name,
+            "sampling_steps": config.sampling_steps})
 
     def planner(self, goal_image: np.ndarray, rng: np.random.Generator):
         if self.model is None:
