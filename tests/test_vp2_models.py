@@ -39,7 +39,8 @@ def test_pixel_sse_sums_every_frame_and_checks_the_goal_size():
 
 @pytest.mark.parametrize("model, family, action_dim", [
     ("adaworld", "robosuite_push", 4), ("adaworld", "robodesk", 5), ("action-agnostic", "robosuite_push", 4),
-    ("action-agnostic", "robodesk", 5), ("optical-flow", "robosuite_push", 4), ("optical-flow", "robodesk", 5)])
+    ("action-agnostic", "robodesk", 5), ("optical-flow", "robosuite_push", 4), ("optical-flow", "robodesk", 5),
+    ("adaworld-discrete", "robosuite_push", 4), ("adaworld-discrete", "robodesk", 5)])
 def test_the_committed_checkpoints_load_under_their_model_names(model, family, action_dim):
     """What `vp2-eval run --model M --checkpoint checkpoints/<M>` picks per task loads, with the right condition and
     action space, and predicts frames from a context."""
