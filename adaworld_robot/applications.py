@@ -73,8 +73,10 @@ def _load_pair(lam_path: str, world_model_path: str):
     world_model = loading.load(world_model_path, expect="world_model").eval()
     condition = checkpoints.read_config(world_model_path).get("action_condition")
     if condition not in LATENT_CONDITIONS:
-        raise ValueError(f"{world_model_path} is a {condition!r}-conditioned world model; transfer needs a latent-action "
-                         "one")
+        from adaworld_robot.evaluation import CONDITION_NAMES
+
+        raise ValueError(f"{world_model_path} is an {CONDITION_NAMES.get(condition, condition)} world model; transfer "
+                         "needs a latent-action one")
     if world_model.config.action_dim != lam.config.latent_dim:
         raise ValueError(f"{world_model_path} takes {world_model.config.action_dim}-d actions; {lam_path} gives "
                          f"{lam.config.latent_dim}-d latents")
