@@ -15,6 +15,7 @@ import dataclasses
 import json
 import os
 import time
+import types
 
 import sim_envs  # noqa: F401  (GL backend before mujoco)
 import numpy as np
@@ -54,7 +55,7 @@ def run_one(env, simulator: SimulatorModel, instance, seed: int, cost: str, star
 
         def cost_of(predicted, _goal):
             return 1000.0 * predicted.reshape(len(predicted), -1).sum(axis=1)
-    model = type("Model", (), {"predict": staticmethod(predict)})()
+    model = types.SimpleNamespace(predict=predict)  # all mppi_plan asks of a model
     rng = episode_rng(TASK, instance.index, seed)
 
     def plan(context, previous, past):
