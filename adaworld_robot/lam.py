@@ -9,6 +9,18 @@ in training: codes drawn as N(0, 0.5²) lie far from the encoder's first outputs
 others never move (measured on the pretraining corpus: one code of 8 used after 1,250 steps, perplexity 1.00), so a
 code whose share of recent batches falls below ``dead_code_share`` is moved onto a random clip's encoding.
 
+A deviation of the discrete variant: quantized from its first step (the paper's VQ, even with the restarts) the encoder
+learned nothing, ΔPSNR 0.00 dB on the pretraining corpus after 3,000 steps, and on the square video (dim 64, 2 + 2
+blocks, 400 steps of batch 32, two seeds) 0.66 / 0.00 dB where the continuous model reaches 3.45 / 3.98: the
+straight-through gradient cannot tell the encoder which code would serve, so the codes' assignment never comes to
+mean the move. So it trains as the continuous model for ``discrete_warmup_steps`` while the codebook follows the
+encodings as online k-means (codes onto the first batch's encodings, each then its exponential average of the
+encodings it wins, a code no encoding of a batch chose moved onto the worst-fitted ones), then quantizes, with the
+VQ loss at ``vq_weight`` 0.1 (the commitment term at full weight pulls the encodings onto the codes faster than the
+decoder learns the codes: with k-means of 1,024 encodings at a switch after 200 steps, 1.21 / 1.71 dB at full
+weight, 2.58 / 2.54 at 0.1). As built, the square video reaches 2.70 / 2.43 dB in the same 400 steps (k-means of the
+first encodings and no warm-up: 1.34 / 0.87).
+
 Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
 square video (an 8×8 square each action moves by up to 6 pixels; dim 64, 2 + 2 blocks, 400 steps of batch 32) ΔPSNR
 stayed at 0.00 dB and the latent's spread over clips at 0.001, where a decoder fed the true action reaches 3.4 dB:
@@ -45,6 +57,11 @@ class LAMConfig:
     commitment: float = 0.25
     dead_code_share: float = 0.01  # discrete: restart a code used by less than this share of recent clips
     code_usage_decay: float = 0.99  # ... its share an exponential average over training batches
+    # discrete, deviation (see the module docstring): train as the continuous model for this many steps while the
+    # codebook follows the encodings as online k-means, then quantize; and weigh the VQ loss by this
+    discrete_warmup_steps: int = 1500  # half the recipe's 3,000 steps
+    codebook_follow_decay: float = 0.95  # the online k-means: each code's exponential average of its encodings
+    vq_weight: float = 0.1
     difference_input: bool = True  # deviation: see the module docstring
     position_scale: float = 0.02  # deviation: see the module docstring
 
@@ -132,6 +149,7 @@ class LatentActionModel(nn.Module):
             self.codebook = nn.Parameter(torch.randn(self.config.codebook_size, self.config.latent_dim) * 0.5)
             size = self.config.codebook_size
             self.register_buffer("code_usage", torch.full((size,), 1.0 / size))  # each code's recent share
+            self.register_buffer("training_steps", torch.zeros((), dtype=torch.long))  # the warm-up's clock
 
     def quantize(self, mu: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Nearest code (straight-through gradient), its index, and the VQ loss (codebook + commitment)."""
@@ -140,6 +158,29 @@ class LatentActionModel(nn.Module):
         code = self.codebook[index]
         loss = F.mse_loss(code, mu.detach()) + self.config.commitment * F.mse_loss(mu, code.detach())
         return mu + (code - mu).detach(), index, loss
+
+    @torch.no_grad()
+    def follow_encodings(self, mu: torch.Tensor) -> torch.Tensor:
+        """One online k-means step of the codebook towards this batch's encodings (the discrete warm-up); returns
+        each encoding's nearest code."""
+        if int(self.training_steps) == 1:  # the first step: codes onto encodings (N(0, 0.5²) draws lie far off)
+            picks = torch.randperm(len(mu), device=mu.device)[:self.config.codebook_size]
+            picks = picks[torch.arange(self.config.codebook_size, device=mu.device) % len(picks)]
+            self.codebook.data.copy_(mu[picks].detach().to(self.codebook.dtype))
+        distances = torch.cdist(mu, self.codebook)
+        index = distances.argmin(dim=1)
+        counts = torch.bincount(index, minlength=self.config.codebook_size).to(mu.dtype)
+        sums = torch.zeros_like(self.codebook).index_add_(0, index, mu.detach().to(self.codebook.dtype))
+        used = counts > 0
+        decay = self.config.codebook_follow_decay
+        self.codebook.data[used] = decay * self.codebook.data[used] + (1 - decay) * sums[used] / counts[used, None]
+        # A code no encoding of the batch chose moves onto the encodings its nearest codes fit worst (as
+        # k-means++ seeds): the encodings spread out as the encoder learns, and one code would take them all.
+        unused = (~used).nonzero().flatten()
+        if len(unused):
+            worst = distances.min(dim=1).values.argsort(descending=True)[:len(unused)]
+            self.codebook.data[unused[:len(worst)]] = mu[worst].detach().to(self.codebook.dtype)
+        return index
 
     @torch.no_grad()
     def restart_dead_codes(self, mu: torch.Tensor, index: torch.Tensor) -> None:
@@ -172,12 +213,19 @@ class LatentActionModel(nn.Module):
         μ otherwise."""
         x = to_unit_range(batch["frames"])
         mu, log_sigma = self.encoder(x)
-        if self.config.discrete:
-            latent, index, regulariser = self.quantize(mu)
+        warming_up = self.config.discrete and self.training and \
+            int(self.training_steps) < self.config.discrete_warmup_steps
+        if self.config.discrete and self.training:
+            self.training_steps += 1
+        if self.config.discrete and not warming_up:
+            latent, index, vq_loss = self.quantize(mu)
             if self.training:
                 self.restart_dead_codes(mu, index)
             kl = torch.zeros((), device=x.device)
+            regulariser = self.config.vq_weight * vq_loss
         else:
+            if warming_up:  # the continuous model's step, and the codebook's k-means step on its encodings
+                self.restart_dead_codes(mu, self.follow_encodings(mu))
             latent = mu + torch.randn_like(mu) * log_sigma.exp() if self.training else mu
             kl = 0.5 * (mu.pow(2) + (2 * log_sigma).exp() - 1 - 2 * log_sigma).sum(dim=1).mean()
             # β weighs the KL against a likelihood summed over pixels (the paper's); the reconstruction here is a
@@ -189,7 +237,7 @@ class LatentActionModel(nn.Module):
         loss = reconstruction + regulariser
         logs = {"loss": loss.item(), "reconstruction_mse": reconstruction.item(), "kl": kl.item()}
         if self.config.discrete:  # how many codes recent batches use, in effect (1: collapsed; codebook_size: all)
-            share = self.code_usage.clamp_min(1e-12)
+            share = (self.code_usage / self.code_usage.sum()).clamp_min(1e-12)
             logs["code_perplexity"] = float(torch.exp(-(share * share.log()).sum()))
         return loss, logs
 

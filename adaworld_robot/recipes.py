@@ -28,6 +28,9 @@ class LAMRun:
     decoder_blocks: int = field(default=4, metadata={"help": "spatial decoder blocks"})
     beta: float = field(default=2e-4, metadata={"help": "KL weight of the beta-VAE"})
     discrete: bool = field(default=False, metadata={"help": "an 8-code VQ latent instead of the Gaussian one"})
+    discrete_warmup_steps: int = field(default=LAMConfig.discrete_warmup_steps, metadata={
+        "help": "discrete: steps trained as the continuous model, the codebook following the encodings, before "
+                "quantizing"})
     limit_demos: int = field(default=0, metadata={"help": "use at most this many demos (0: all)"})
 
 
@@ -93,7 +96,7 @@ def train_lam(run: LAMRun, train: TrainConfig) -> list[dict]:
                                      shard=Distributed.from_environment().shard)
     torch.manual_seed(train.seed)
     config = LAMConfig(dim=run.dim, encoder_blocks=run.encoder_blocks, decoder_blocks=run.decoder_blocks,
-                       beta=run.beta, discrete=run.discrete)
+                       beta=run.beta, discrete=run.discrete, discrete_warmup_steps=run.discrete_warmup_steps)
     sampler = ClipSampler(trajectories, length=2)
     record = {"kind": "lam", "model": asdict(config), "data": list(run.data), "train": train_config_record(train)}
     trainer = Trainer(run.out, LatentActionModel(config), lambda rng, b: {"frames": sampler.sample(rng, b)["frames"]},

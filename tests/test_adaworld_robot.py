@@ -79,6 +79,28 @@ def test_the_lam_learns_a_latent_that_controls_its_decoder(video):
     assert model.eval().controllability(held_out)["delta_psnr_db"] > 0.2
 
 
+def test_the_discrete_lam_learns_codes_that_control_its_decoder(video):
+    """The 8-code LAM warmed up as the continuous one, its codebook following the encodings as online k-means,
+    then quantized: its codes carry the square's move (quantized from the first step, as the paper's VQ, ΔPSNR
+    stays at 0.00-0.02 dB here over three seeds; with the warm-up 0.13-0.59)."""
+    with h5py.File(video) as f:
+        frames = np.stack([f[f"data/demo_{d}/obs/image"][:] for d in range(12)])
+    torch.manual_seed(0)
+    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "discrete_warmup_steps": 200}))
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    rng = np.random.default_rng(0)
+    for _ in range(250):
+        d, t = rng.integers(0, 10, 16), rng.integers(0, 12, 16)
+        loss, logs = model({"frames": torch.as_tensor(np.stack([frames[d, t], frames[d, t + 1]], 1))})
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert logs["kl"] == 0.0 and model.codebook.grad is not None  # past the warm-up: quantized
+    held_out = torch.as_tensor(np.stack([frames[10:, :-1], frames[10:, 1:]], 2).reshape(-1, 2, 64, 64, 3))
+    assert model.eval().controllability(held_out)["delta_psnr_db"] > 0.1
+    assert model.quantize(model.encoder(to_unit_range(held_out))[0])[1].unique().numel() > 1  # several codes used
+
+
 def test_the_kl_term_follows_beta():
     pair = torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)
     losses = []
@@ -94,7 +116,7 @@ def test_the_kl_term_follows_beta():
 
 def test_discrete_lam_uses_its_codebook():
     torch.manual_seed(0)
-    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True}))
+    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "discrete_warmup_steps": 0}))
     loss, _ = model({"frames": torch.randint(0, 256, (4, 2, 64, 64, 3), dtype=torch.uint8)})
     loss.backward()
     assert model.codebook.grad is not None
@@ -106,7 +128,8 @@ def test_discrete_lam_restarts_codes_no_clip_uses():
     """Codes far from every encoding (as the N(0, 0.5²) draw is from the encoder's first outputs) would never be
     chosen: training moves them onto encodings of the batch, so clips spread over several codes."""
     torch.manual_seed(0)
-    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "code_usage_decay": 0.5}))
+    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "code_usage_decay": 0.5,
+                                           "discrete_warmup_steps": 0}))
     frames = torch.randint(0, 256, (16, 2, 64, 64, 3), dtype=torch.uint8)
     with torch.no_grad():
         model.codebook[1:] = 100.0  # every clip's nearest code is code 0
