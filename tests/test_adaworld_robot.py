@@ -59,45 +59,41 @@ def test_lam_shapes_and_a_gradient_step():
     assert set(model.controllability(pair)) == {"psnr_db", "psnr_other_latent_db", "delta_psnr_db"}
 
 
-def test_the_lam_learns_a_latent_that_controls_its_decoder(video):
-    """On the square video the inferred latent must carry the move: ΔPSNR clearly above 0 after 200 tiny steps (the
-    paper's encoder without the frame-difference input and position scaling stayed at 0.00 dB after 400 steps of a
-    larger model)."""
+def train_lam_on_square(video: str, config: LAMConfig, steps: int):
+    """``steps`` seeded AdamW steps (lr 1e-3, batch 16) on the square video's first 10 demos: the model, the last
+    step's logs, and the held-out frame pairs of the other two demos."""
     with h5py.File(video) as f:
         frames = np.stack([f[f"data/demo_{d}/obs/image"][:] for d in range(12)])
     torch.manual_seed(0)
-    model = LatentActionModel(LAMConfig(dim=32, heads=2, encoder_blocks=1, decoder_blocks=1))
+    model = LatentActionModel(config)
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
     rng = np.random.default_rng(0)
-    for _ in range(200):
+    for _ in range(steps):
         d, t = rng.integers(0, 10, 16), rng.integers(0, 12, 16)
-        loss, _ = model({"frames": torch.as_tensor(np.stack([frames[d, t], frames[d, t + 1]], 1))})
+        loss, logs = model({"frames": torch.as_tensor(np.stack([frames[d, t], frames[d, t + 1]], 1))})
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
     held_out = torch.as_tensor(np.stack([frames[10:, :-1], frames[10:, 1:]], 2).reshape(-1, 2, 64, 64, 3))
-    assert model.eval().controllability(held_out)["delta_psnr_db"] > 0.2
+    return model.eval(), logs, held_out
+
+
+def test_the_lam_learns_a_latent_that_controls_its_decoder(video):
+    """On the square video the inferred latent must carry the move: ΔPSNR clearly above 0 after 200 tiny steps (the
+    paper's encoder without the frame-difference input and position scaling stayed at 0.00 dB after 400 steps of a
+    larger model)."""
+    model, _, held_out = train_lam_on_square(video, TINY_LAM, steps=200)
+    assert model.controllability(held_out)["delta_psnr_db"] > 0.2
 
 
 def test_the_discrete_lam_learns_codes_that_control_its_decoder(video):
     """The 8-code LAM warmed up as the continuous one, its codebook following the encodings as online k-means,
     then quantized: its codes carry the square's move (quantized from the first step, as the paper's VQ, ΔPSNR
     stays at 0.00-0.02 dB here over three seeds; with the warm-up 0.13-0.59)."""
-    with h5py.File(video) as f:
-        frames = np.stack([f[f"data/demo_{d}/obs/image"][:] for d in range(12)])
-    torch.manual_seed(0)
-    model = LatentActionModel(LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "discrete_warmup_steps": 200}))
-    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)
-    rng = np.random.default_rng(0)
-    for _ in range(250):
-        d, t = rng.integers(0, 10, 16), rng.integers(0, 12, 16)
-        loss, logs = model({"frames": torch.as_tensor(np.stack([frames[d, t], frames[d, t + 1]], 1))})
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
+    config = LAMConfig(**{**TINY_LAM.__dict__, "discrete": True, "discrete_warmup_steps": 200})
+    model, logs, held_out = train_lam_on_square(video, config, steps=250)
     assert logs["kl"] == 0.0 and model.codebook.grad is not None  # past the warm-up: quantized
-    held_out = torch.as_tensor(np.stack([frames[10:, :-1], frames[10:, 1:]], 2).reshape(-1, 2, 64, 64, 3))
-    assert model.eval().controllability(held_out)["delta_psnr_db"] > 0.1
+    assert model.controllability(held_out)["delta_psnr_db"] > 0.1
     assert model.quantize(model.encoder(to_unit_range(held_out))[0])[1].unique().numel() > 1  # several codes used
 
 
