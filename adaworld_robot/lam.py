@@ -232,6 +232,8 @@ class LatentActionModel(nn.Module):
             # per-pixel mean, so β is divided by the pixel count. With β on the mean, the KL term is ~30 % of the
             # loss and the posterior collapses (measured: KL 20 -> 0.06 nats in 400 steps on robosuite pushes).
             regulariser = self.config.beta * kl / x[0, 1].numel()
+            if warming_up:  # the codebook in the graph at weight 0: DistributedDataParallel wants every parameter used
+                regulariser = regulariser + 0.0 * self.codebook.sum()
         prediction = self.decoder(x[:, 0], latent)
         reconstruction = F.mse_loss(prediction, x[:, 1])
         loss = reconstruction + regulariser

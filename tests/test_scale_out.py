@@ -86,12 +86,17 @@ def _losses(run_dir: str) -> list[float]:
 
 
 def test_two_gloo_processes_follow_the_one_process_loss_curve_and_resume_across_sizes(tmp_path):
-    """The discrete LAM has no sampling noise and every clip is the same, so the two runs differ only by how the
-    batch is split: DDP's averaged gradient must give the 1-process curve (to float rounding)."""
+    """The discrete LAM quantized from its first step has no sampling noise and every clip is the same, so the two
+    runs differ only by how the batch is split: DDP's averaged gradient must give the 1-process curve (to float
+    rounding). Its warm-up (the continuous model's noisy steps, the codebook unused by the loss) runs under DDP too."""
     data = _identical_clips(str(tmp_path / "clips.hdf5"))
-    args = ["train-lam", "--data", data, "--discrete", "--dim", "32", "--encoder-blocks", "1", "--decoder-blocks",
-            "1", "--batch-size", "8", "--log-every", "2", "--checkpoint-every", "6", "--precision", "fp32",
-            "--warmup-steps", "2", "--learning-rate", "3e-3", "--no-progress"]
+    model_args = ["train-lam", "--data", data, "--discrete", "--dim", "32", "--encoder-blocks", "1",
+                  "--decoder-blocks", "1", "--batch-size", "8", "--log-every", "2", "--checkpoint-every", "6",
+                  "--precision", "fp32", "--warmup-steps", "2", "--learning-rate", "3e-3", "--no-progress"]
+    _torchrun(2, [*model_args, "--discrete-warmup-steps", "2", "--steps", "4", "--out", str(tmp_path / "warm")])
+    warm = [json.loads(line) for line in open(tmp_path / "warm" / "metrics.jsonl")]
+    assert warm[0]["kl"] > 0 and warm[-1]["kl"] == 0  # step 2 warming up, step 4 quantized
+    args = [*model_args, "--discrete-warmup-steps", "0"]
     for processes, run_dir in ((1, "one"), (2, "two")):  # the first 6 steps on 1 or 2 processes, the rest on 1
         _torchrun(processes, [*args, "--steps", "6", "--out", str(tmp_path / run_dir)])
         _torchrun(1, [*args, "--steps", "12", "--resume", "--out", str(tmp_path / run_dir)])
