@@ -18,7 +18,7 @@ encodings as online k-means (codes onto the first batch's encodings, each then i
 encodings it wins, a code no encoding of a batch chose moved onto the worst-fitted ones), then quantizes, with the
 VQ loss at ``vq_weight`` 0.1 (the commitment term at full weight pulls the encodings onto the codes faster than the
 decoder learns the codes: with k-means of 1,024 encodings at a switch after 200 steps, 1.21 / 1.71 dB at full
-weight, 2.58 / 2.54 at 0.1). As built, the square video reaches 2.70 / 2.43 dB in the same 400 steps (k-means of the
+weight, 2.58 / 2.54 at 0.1). As built, the square video reaches 2.70 / 2.48 dB in the same 400 steps (k-means of the
 first encodings and no warm-up: 1.34 / 0.87).
 
 Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
@@ -160,10 +160,10 @@ class LatentActionModel(nn.Module):
         return mu + (code - mu).detach(), index, loss
 
     @torch.no_grad()
-    def follow_encodings(self, mu: torch.Tensor) -> torch.Tensor:
+    def follow_encodings(self, mu: torch.Tensor, first_step: bool) -> torch.Tensor:
         """One online k-means step of the codebook towards this batch's encodings (the discrete warm-up); returns
         each encoding's nearest code."""
-        if int(self.training_steps) == 1:  # the first step: codes onto encodings (N(0, 0.5²) draws lie far off)
+        if first_step:  # codes onto encodings (N(0, 0.5²) draws lie far off)
             picks = torch.randperm(len(mu), device=mu.device)[:self.config.codebook_size]
             picks = picks[torch.arange(self.config.codebook_size, device=mu.device) % len(picks)]
             self.codebook.data.copy_(mu[picks].detach().to(self.codebook.dtype))
@@ -213,9 +213,9 @@ class LatentActionModel(nn.Module):
         μ otherwise."""
         x = to_unit_range(batch["frames"])
         mu, log_sigma = self.encoder(x)
-        warming_up = self.config.discrete and self.training and \
-            int(self.training_steps) < self.config.discrete_warmup_steps
-        if self.config.discrete and self.training:
+        step = int(self.training_steps) if self.config.discrete and self.training else None  # steps taken before
+        warming_up = step is not None and step < self.config.discrete_warmup_steps
+        if step is not None:
             self.training_steps += 1
         if self.config.discrete and not warming_up:
             latent, index, vq_loss = self.quantize(mu)
@@ -225,7 +225,7 @@ class LatentActionModel(nn.Module):
             regulariser = self.config.vq_weight * vq_loss
         else:
             if warming_up:  # the continuous model's step, and the codebook's k-means step on its encodings
-                self.restart_dead_codes(mu, self.follow_encodings(mu))
+                self.restart_dead_codes(mu, self.follow_encodings(mu, first_step=step == 0))
             latent = mu + torch.randn_like(mu) * log_sigma.exp() if self.training else mu
             kl = 0.5 * (mu.pow(2) + (2 * log_sigma).exp() - 1 - 2 * log_sigma).sum(dim=1).mean()
             # β weighs the KL against a likelihood summed over pixels (the paper's); the reconstruction here is a
