@@ -18,21 +18,23 @@ unless a waypoint opens it; the wrist stays still unless a waypoint turns the fi
   the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot folds the
   elbow to near its joint limit; the controller's limit-aware IK (``sim_envs.robodesk_scene``) keeps the hand on
   its line there, and a grasp 1.5 cm below the bar's centre keeps the bar between the pads through the pull.
-- upright_block_off_table / flat_block_off_table: beside the block on its -x side, down to a low contact height,
-  then along +x off the desk's right edge. The ball lies at lower x and the other block at other y (the upright
-  block at reset y 0.785-0.835, the flat one at 0.635-0.705), so a straight push along x mostly leaves them alone.
-  The flat block's push aims 1 cm below the desk top, because the extending arm lifts the hand by ~3 cm towards the
-  edge, enough to ride over the 3 cm block; its line is the pushed face's centre moved across the face against the
-  block's yaw (a push at the centre of a yawed face turns it further, until the hand slips past it or it sweeps
-  sideways into the upright block), and never closer to the upright block's reset y than that block's half-width
-  plus 3 cm. The upright block is pushed so (along its y) only where the flat block's reset x lies over 10 cm
-  below its own: with the desk's friction of 1 the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm,
-  and the hand cannot get that low, nor low enough to push the toppled block on (4.6 cm tall), wherever the flat
-  block lies below its wrist (the hand's reset tilt puts the wrist up to ~11 cm towards the robot, -y, of the
-  fingertips and ~1 cm below them). Otherwise it is grasped from above (fingers opening along x, tips 5 cm below
-  its top, the descent ending early where the palm meets the top), carried high along +x, which keeps the hand over
-  the flat block, and let go beyond the edge; the grip often slips and the block topples, mostly far enough along to
-  fall off. Together ~75 % of noise-free episodes (the grasp alone fails where the arm stretches to a far block).
+- flat_block_off_table: beside the block on its -x side, down to a low contact height, then along +x off the desk's
+  right edge. The ball lies at lower x and the upright block at higher y (reset y 0.785-0.835 against the flat
+  block's 0.635-0.705), so a straight push along x mostly leaves them alone. The push aims 1 cm below the desk top,
+  because the extending arm lifts the hand by ~3 cm towards the edge, enough to ride over the 3 cm block; its line is
+  the pushed face's centre moved across the face against the block's yaw (a push at the centre of a yawed face turns
+  it further, until the hand slips past it or it sweeps sideways into the upright block), and never closer to the
+  upright block's reset y than that block's half-width plus 3 cm.
+- upright_block_off_table: the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm (the desk's friction
+  is 1), and the hand cannot get that low wherever the flat block lies below its wrist, so it is grasped from above
+  and carried over the edge. Three things make the grasp hold (noise-free, 95 % of 300 instance seeds solved within
+  an episode; the push-or-grasp script before them 73 %): the fingers open level (across z), since the reset tilts
+  the hand 30-65° from vertical and fingers opening along x put one tip at the block's top edge, which toppled it
+  while closing; the tips go 3 cm beyond the pinch point along the fingers, so the block sits between the pads instead of
+  sliding out past the tips of the tilted fingers; and the carry adds 0.6 to the z action, because the position
+  servo (targets set from where the joints are) sags under the 0.38 kg block by about that much: without it the
+  hand stalled and the block dragged on the desk, tilted and slipped. The gripper opens once the block's centre is
+  3 cm beyond the edge.
 """
 from __future__ import annotations
 
@@ -66,6 +68,7 @@ class Waypoint:
     gripper: float = -1.0  # -1 closed (the narrowest hand), 1 open
     speed: float = 1.0  # largest |action| per axis on the way here
     fingers_across: tuple[float, float, float] | None = None  # turn the wrist so the fingers open across this axis
+    lift_bias: float = 0.0  # added to the z action: carrying a block, the arm's servo sags by about this much action
 
 
 @dataclass(frozen=True)
@@ -99,29 +102,28 @@ class RoboDeskScriptConfig:
     drawer_pull_z_m: float = 0.0  # the pull aims this far below the grasp: pulling towards the robot lifts the hand
     drawer_pull_speed: float = 1.0
     drawer_open_qpos: float = -0.3  # pull until the drawer joint would be here (success needs < -0.2)
-    # *_block_off_table: pre-push clearance on the block's -x side, approach height, push overshoot
+    # flat_block_off_table: pre-push clearance on the block's -x side, approach height, push overshoot
     block_contact_x_m: float = 0.04
     block_approach_m: float = 0.1
     push_beyond_edge_m: float = 0.2
     # (fingertip height above the desk before the push, its tolerance, the push's target height): the push aims
     # low because the extending arm lifts the hand (by ~3 cm towards the desk's edge, enough to ride over the 3 cm
-    # flat block); the flat block is 3 cm tall, the upright one 18 cm
+    # block)
     flat_block_heights: tuple[float, float, float] = (0.012, 0.015, -0.01)
-    upright_block_heights: tuple[float, float, float] = (0.04, 0.02, 0.02)
     # flat_block_off_table: the push line moves across the block's -x face against its yaw ...
     block_steer_m_per_rad: float = 0.15  # ... by this much per radian of yaw ...
     block_steer_margin_m: float = 0.01  # ... up to the face's half-width less this
     block_clear_y_m: float = 0.03  # and keeps this far (plus its half-width) from the upright block's reset y
-    # upright_block_off_table: pushed (as the flat block) only where the flat block's centre lies this far on its
-    # -x side (so the hand's low push line misses it); otherwise grasped from above and carried off the edge
-    upright_push_clear_x_m: float = 0.1
-    upright_grasp_depth_m: float = 0.05  # fingertips below the block's top while grasping
-    upright_grasp_approach_m: float = 0.06  # above the grasp point before descending
-    upright_grasp_tolerance_m: float = 0.03  # loose: the palm may meet the block's top before the tips get there
-    # the carry aims this far above the grasp: lifting the block clear of the desk's friction keeps the grip (noise-free,
-    # 80 seeds: 52 solved at 0.03, 60 at 0.08, 57 at 0.1)
-    upright_carry_lift_m: float = 0.08
-    upright_drop_beyond_edge_m: float = 0.06  # fingertips beyond the desk's +x edge where the gripper opens
+    # upright_block_off_table: grasped from above and carried off the edge (see the module docstring)
+    upright_grasp_depth_m: float = 0.04  # the pinch point below the block's top
+    upright_grasp_insert_m: float = 0.03  # the tips this far beyond the pinch point along the fingers
+    upright_grasp_approach_m: float = 0.18  # above the grasp point before descending (lower, the fingers hit the top)
+    upright_approach_tolerance_m: float = 0.1  # the descent starts this close to it: saves a step of the 15
+    upright_carry_lift_m: float = 0.15  # the carry aims this far above the grasp height at rest ...
+    upright_carry_lift_bias: float = 0.6  # ... with this z action added: holding the block, the arm's servo sags
+    upright_carry_beyond_edge_m: float = 0.15  # ... and this far beyond the desk's +x edge, ...
+    upright_release_beyond_edge_m: float = 0.03  # ... until the block's centre is this far beyond it: let go
+
 
 class RoboDeskScript(Policy):
     """The noise-free scripted controller of one RoboDesk task (see the module docstring)."""
@@ -157,6 +159,7 @@ class RoboDeskScript(Policy):
             # Low and in front of the desk (as after some resets): rise before moving in over the edge.
             push[1] = min(push[1], cfg.gain * (DESK_FRONT_Y - cfg.edge_margin_m - tips[1]))
         action[:3] = np.clip(push, -waypoint.speed, waypoint.speed)
+        action[2] += waypoint.lift_bias
         if waypoint.fingers_across is not None:
             action[3] = wrist_turn(desk, np.asarray(waypoint.fingers_across, dtype=float)) / cfg.wrist_rad_per_action
         action[4] = waypoint.gripper
@@ -292,41 +295,43 @@ def _flat_push_line_y(desk, cfg: RoboDeskScriptConfig) -> float:
     return min(y, upright_y - _block_half_sizes(desk, "upright_block")[1] - cfg.block_clear_y_m)
 
 
-def _plan_block_off_table(block: str):
-    def plan(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
-        position = _body_position(desk, block)
-        if block == "flat_block":
-            contact_z, tolerance, push_z = cfg.flat_block_heights
-            _, half_along, _ = _push_face(desk, block)  # the face the push meets, however the block has turned
-            y = _flat_push_line_y(desk, cfg)
-        else:
-            contact_z, tolerance, push_z = cfg.upright_block_heights
-            half_along, y = _block_half_sizes(desk, block)[0], position[1]
-        contact = np.array([position[0] - half_along - cfg.block_contact_x_m, y, DESK_TOP_Z + contact_z])
-        beyond = np.array([DESK_RIGHT_X + cfg.push_beyond_edge_m, y, DESK_TOP_Z + push_z])
-        return [Waypoint(tuple(contact + [0.0, 0.0, cfg.block_approach_m]), 0.03),
-                Waypoint(tuple(contact), tolerance),
-                Waypoint(tuple(beyond))]
-    return plan
+def _plan_flat_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+    position = _body_position(desk, "flat_block")
+    contact_z, tolerance, push_z = cfg.flat_block_heights
+    _, half_along, _ = _push_face(desk, "flat_block")  # the face the push meets, however the block has turned
+    y = _flat_push_line_y(desk, cfg)
+    contact = np.array([position[0] - half_along - cfg.block_contact_x_m, y, DESK_TOP_Z + contact_z])
+    beyond = np.array([DESK_RIGHT_X + cfg.push_beyond_edge_m, y, DESK_TOP_Z + push_z])
+    return [Waypoint(tuple(contact + [0.0, 0.0, cfg.block_approach_m]), 0.03),
+            Waypoint(tuple(contact), tolerance),
+            Waypoint(tuple(beyond))]
+
+
+def _hand_axis(desk) -> np.ndarray:
+    """Unit vector along which the fingers point (the hand's approach axis; tilted by the reset, not the action)."""
+    return desk.data.xmat[desk.model.body("panda0_link7").id].reshape(3, 3)[:, 2].copy()
 
 
 def _plan_upright_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
+    """Grasp from above with the fingers opening level, lift while carrying over the edge, let go past it."""
     position = _body_position(desk, "upright_block")
-    reset = desk.reset_block_positions  # the choice rests on the reset positions: it holds for the whole episode
-    if reset[BLOCKS.index("upright_block")][0] - reset[BLOCKS.index("flat_block")][0] > cfg.upright_push_clear_x_m:
-        # the flat block lies behind the push line's start
-        return _plan_block_off_table("upright_block")(desk, cfg)
-    # Grasp it from above, fingers opening along x (across y), then carry it over the edge high enough that the
-    # hand (up to ~11 cm towards -y of the tips) passes over the flat block, and open the gripper there.
-    top = position[2] + _block_half_sizes(desk, "upright_block")[2]
-    grasp = np.array([position[0], position[1], top - cfg.upright_grasp_depth_m])
-    drop = np.array([DESK_RIGHT_X + cfg.upright_drop_beyond_edge_m, position[1], grasp[2] + cfg.upright_carry_lift_m])
-    across = (0.0, 1.0, 0.0)
-    return [Waypoint(tuple(grasp + [0.0, 0.0, cfg.upright_grasp_approach_m]), 0.03, gripper=1.0, fingers_across=across),
-            Waypoint(tuple(grasp), cfg.upright_grasp_tolerance_m, gripper=1.0, fingers_across=across),
+    half_height = _block_half_sizes(desk, "upright_block")[2]
+    rest = desk.reset_block_positions[BLOCKS.index("upright_block")]
+    # The pinch point on the block's axis, and the tips beyond it along the fingers, so the block sits between the
+    # pads rather than at the very tips (where it slid out along the tilted fingers).
+    pinch = np.array([position[0], position[1], position[2] + half_height - cfg.upright_grasp_depth_m])
+    grasp = pinch + cfg.upright_grasp_insert_m * _hand_axis(desk)
+    carry = np.array([DESK_RIGHT_X + cfg.upright_carry_beyond_edge_m, position[1],
+                      rest[2] + half_height - cfg.upright_grasp_depth_m + cfg.upright_carry_lift_m])
+    if position[0] > DESK_RIGHT_X + cfg.upright_release_beyond_edge_m:
+        carry = fingertips(desk)  # the block's centre is past the edge: the carry is done, let go here
+    level = (0.0, 0.0, 1.0)  # fingers opening across z: both tips at one height, whatever the hand's tilt
+    return [Waypoint(tuple(grasp + [0.0, 0.0, cfg.upright_grasp_approach_m]), cfg.upright_approach_tolerance_m,
+                     gripper=1.0, fingers_across=level),
+            Waypoint(tuple(grasp), 0.03, gripper=1.0, fingers_across=level),
             Waypoint(tuple(grasp), 0.03, settle_steps=1, gripper=-1.0),
-            Waypoint(tuple(drop), 0.03),
-            Waypoint(tuple(drop), gripper=1.0)]
+            Waypoint(tuple(carry), 0.03, lift_bias=cfg.upright_carry_lift_bias),
+            Waypoint(tuple(carry), gripper=1.0)]
 
 
 PLANNERS = {
@@ -336,5 +341,5 @@ PLANNERS = {
     "open_slide": _plan_open_slide,
     "open_drawer": _plan_open_drawer,
     "upright_block_off_table": _plan_upright_block_off_table,
-    "flat_block_off_table": _plan_block_off_table("flat_block"),
+    "flat_block_off_table": _plan_flat_block_off_table,
 }
