@@ -19,7 +19,9 @@ encodings it wins, a code no encoding of a batch chose moved onto the worst-fitt
 VQ loss at ``vq_weight`` 0.1 (the commitment term at full weight pulls the encodings onto the codes faster than the
 decoder learns the codes: with k-means of 1,024 encodings at a switch after 200 steps, 1.21 / 1.71 dB at full
 weight, 2.58 / 2.54 at 0.1). As built, the square video reaches 2.70 / 2.48 dB in the same 400 steps (k-means of the
-first encodings and no warm-up: 1.34 / 0.87).
+first encodings and no warm-up: 1.34 / 0.87), and the recipe's run (3,000 steps on the pretraining corpus, 1,500 of
+them warm-up) 1.26 dB on its held-out clips, 1.18 on pushes and 0.37 on RoboDesk (the continuous LAM: 2.41, 2.25,
+0.80), its decoder now above copying the frame (25.98 vs 25.54 dB), code perplexity 5.7 of 8 after the switch.
 
 Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
 square video (an 8×8 square each action moves by up to 6 pixels; dim 64, 2 + 2 blocks, 400 steps of batch 32) ΔPSNR
