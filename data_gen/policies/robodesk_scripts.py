@@ -172,12 +172,17 @@ def wrist_turn(desk, across: np.ndarray) -> float:
     model, data = desk.model, desk.data
     fingers = data.xpos[model.body("panda0_leftfinger").id] - data.xpos[model.body("panda0_rightfinger").id]
     fingers /= np.linalg.norm(fingers)
-    axis = data.xaxis[model.joint("panda0_joint7").id]
+    axis = hand_axis(desk)
     rate = float(np.cross(axis, fingers) @ across)
     error = float(fingers @ across)
     if abs(rate) < 1e-3:  # the hand points along ``across``: turning the wrist cannot help
         return 0.0
     return -error / rate
+
+
+def hand_axis(desk) -> np.ndarray:
+    """The wrist joint's axis: the unit vector along which the fingers point (tilted by the reset, not the action)."""
+    return desk.data.xaxis[desk.model.joint("panda0_joint7").id].copy()
 
 
 def fingertips(desk) -> np.ndarray:
@@ -307,11 +312,6 @@ def _plan_flat_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint
             Waypoint(tuple(beyond))]
 
 
-def _hand_axis(desk) -> np.ndarray:
-    """Unit vector along which the fingers point (the hand's approach axis; tilted by the reset, not the action)."""
-    return desk.data.xmat[desk.model.body("panda0_link7").id].reshape(3, 3)[:, 2].copy()
-
-
 def _plan_upright_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypoint]:
     """Grasp from above with the fingers opening level, lift while carrying over the edge, let go past it."""
     position = _body_position(desk, "upright_block")
@@ -320,7 +320,7 @@ def _plan_upright_block_off_table(desk, cfg: RoboDeskScriptConfig) -> list[Waypo
     # The pinch point on the block's axis, and the tips beyond it along the fingers, so the block sits between the
     # pads rather than at the very tips (where it slid out along the tilted fingers).
     pinch = np.array([position[0], position[1], position[2] + half_height - cfg.upright_grasp_depth_m])
-    grasp = pinch + cfg.upright_grasp_insert_m * _hand_axis(desk)
+    grasp = pinch + cfg.upright_grasp_insert_m * hand_axis(desk)
     carry = np.array([DESK_RIGHT_X + cfg.upright_carry_beyond_edge_m, position[1],
                       rest[2] + half_height - cfg.upright_grasp_depth_m + cfg.upright_carry_lift_m])
     if position[0] > DESK_RIGHT_X + cfg.upright_release_beyond_edge_m:
