@@ -9,6 +9,7 @@ file whose version or env no longer matches.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import zlib
 from dataclasses import dataclass, field
@@ -47,6 +48,16 @@ class TaskInstance:
     initial_state: np.ndarray
     goal_state: np.ndarray
     goal_image: np.ndarray  # (64, 64, 3) uint8
+
+    def fingerprint(self) -> str:
+        """What the instance is, as 16 hex digits: every episode record carries it, so results on a rebuilt task
+        file (another script, suite seed or package) are never mixed with, or normalized by, results on the old one,
+        which the task-set version alone cannot tell apart."""
+        digest = hashlib.sha256(f"{self.env_id}/{self.index}/{self.seed}".encode())
+        for array, dtype in ((self.initial_state, np.float64), (self.goal_state, np.float64),
+                             (self.goal_image, np.uint8)):
+            digest.update(np.ascontiguousarray(array, dtype=dtype).tobytes())
+        return digest.hexdigest()[:16]
 
 
 @dataclass

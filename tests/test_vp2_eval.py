@@ -20,10 +20,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PUSH_RED = "vp2/RoboDesk-PushRed-v1"
 
 
-def record(model, task, instance, seed, success, version=2):
+def record(model, task, instance, seed, success, version=2, instance_hash=None):
     return {"protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance, "seed": seed,
             "success": success, "final_score": 0.0, "best_score": 0.0, "model": model, "checkpoint_hash": "",
-            "config_hash": "h", "task_set_version": version, "package_version": "0"}
+            "config_hash": "h", "task_set_version": version, "instance_hash": instance_hash or f"instance{instance}",
+            "package_version": "0"}
 
 
 def write_jsonl(path, records):
@@ -71,7 +72,7 @@ def test_tasks_the_oracle_never_solves_or_never_ran_are_left_out_of_the_aggregat
     assert text.splitlines()[-1] == "left out of the normalized aggregate (no oracle results): C"
 
 
-def test_table_refuses_to_normalize_across_instances_or_task_set_versions(tmp_path):
+def test_table_refuses_to_normalize_across_instances_task_set_versions_or_task_files(tmp_path):
     model = write_jsonl(tmp_path / "m.jsonl", [record("m", "vp2/A-v0", 0, 1, True), record("m", "vp2/A-v0", 1, 1, True)])
     other_instances = write_jsonl(tmp_path / "o.jsonl", [record("simulator", "vp2/A-v0", 0, 1, True),
                                                          record("simulator", "vp2/A-v0", 2, 1, True)])
@@ -87,6 +88,17 @@ def test_table_refuses_to_normalize_across_instances_or_task_set_versions(tmp_pa
                                                        for i in (0, 1)])
     with pytest.raises(ResultsError, match="task-set version 2, the oracle's 1"):
         build_table(TableConfig(results=(model,), normalize_by=other_version))
+    # the same indices and version, but instance 1 from a rebuilt task file (another script made its goal)
+    rebuilt = write_jsonl(tmp_path / "rebuilt.jsonl", [record("simulator", "vp2/A-v0", 0, 1, True),
+                                                       record("simulator", "vp2/A-v0", 1, 1, True, instance_hash="new")])
+    with pytest.raises(ResultsError, match=r"instances \[1\] are not the oracle's"):
+        build_table(TableConfig(results=(model,), normalize_by=rebuilt))
+    assert build_table(TableConfig(results=(model,), normalize_by=rebuilt, instances=(0,)))["models"]["m"][
+        "normalized_aggregate"] == pytest.approx(100.0)
+    mixed = write_jsonl(tmp_path / "mixed.jsonl", [record("m", "vp2/A-v0", 0, 1, True),
+                                                   record("m", "vp2/A-v0", 0, 2, True, instance_hash="new")])
+    with pytest.raises(ResultsError, match="instance 0 ran on two different task files"):
+        build_table(TableConfig(results=(mixed,)))
 
 
 def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp_path):
@@ -95,6 +107,9 @@ def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp
         read_records(write_jsonl(tmp_path / "old.jsonl", [old]))
     with pytest.raises(ResultsError, match="line 1 is not a vp2-eval episode record"):
         read_records(write_jsonl(tmp_path / "foreign.jsonl", [{"hello": 1}]))
+    unnamed = {k: v for k, v in record("m", "vp2/A-v0", 0, 1, True).items() if k != "instance_hash"}
+    with pytest.raises(ResultsError, match="line 1 is from before records named their task instance"):
+        read_records(write_jsonl(tmp_path / "unnamed.jsonl", [unnamed]))
 
 
 def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
@@ -106,8 +121,8 @@ def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
 
 
 def _run_random(out, **overrides):
-    config = RunConfig(model="random", suite=(PUSH_RED,), first_instances=2, seeds=(1, 2), out=str(out),
-                       progress=False, **overrides)
+    config = RunConfig(**{"model": "random", "suite": (PUSH_RED,), "first_instances": 2, "seeds": (1, 2),
+                          "out": str(out), "progress": False, **overrides})
     return run(config)
 
 
@@ -122,6 +137,27 @@ def test_random_runs_record_every_episode_deterministically_and_resume_skips_fin
     again = _run_random(tmp_path / "b.jsonl")
     assert len(again) == 1 and again[0]["final_score"] == written[3]["final_score"]
     assert len(read_records(str(tmp_path / "b.jsonl"))) == 4
+
+
+def test_a_resumed_run_refuses_to_add_episodes_on_a_rebuilt_task_file(tmp_path):
+    import shutil
+
+    import h5py
+
+    from data_gen.task_sets import load_task_file, task_file_name
+
+    tasks = tmp_path / "tasks"
+    tasks.mkdir()
+    shutil.copy(os.path.join(ROOT, "tasks", task_file_name(PUSH_RED)), tasks)
+    out = tmp_path / "r.jsonl"
+    written = _run_random(out, tasks_dir=str(tasks))
+    instances = load_task_file(str(tasks / task_file_name(PUSH_RED)))
+    assert [r["instance_hash"] for r in written] == [instances[i].fingerprint() for i in (0, 0, 1, 1)]
+    with h5py.File(tasks / task_file_name(PUSH_RED), "r+") as f:  # instance 1's goal made by another script
+        f["goal_states"][1] = f["goal_states"][1] + 0.01
+    with pytest.raises(ResultsError, match=f"{PUSH_RED} instance 1 seed 1 ran on another task file"):
+        _run_random(out, tasks_dir=str(tasks), seeds=(1, 2, 3))
+    assert len(read_records(str(out))) == 4
 
 
 def test_a_resumed_run_refuses_records_of_another_configuration(tmp_path):

@@ -9,7 +9,7 @@ import os
 
 PROTOCOL_VERSION = 1  # bump when the episode, the success judgement or the record's meaning changes
 RECORD_KEYS = ("protocol_version", "task", "instance", "seed", "success", "final_score", "best_score", "model",
-               "checkpoint_hash", "config_hash", "task_set_version", "package_version")
+               "checkpoint_hash", "config_hash", "task_set_version", "instance_hash", "package_version")
 
 
 class ResultsError(ValueError):
@@ -51,6 +51,9 @@ def read_records(path: str) -> list[dict]:
                 break
             raise ResultsError(f"{path}: line {number} is not a JSON record") from None
         missing = [key for key in RECORD_KEYS if key not in record]
+        if missing == ["instance_hash"]:
+            raise ResultsError(f"{path}: line {number} is from before records named their task instance (instance_hash, "
+                               "2026-12-17): rerun it, or add each record's instance.fingerprint() from its task file")
         if missing:
             raise ResultsError(f"{path}: line {number} is not a vp2-eval episode record (missing {', '.join(missing)})")
         if record["protocol_version"] != PROTOCOL_VERSION:

@@ -275,7 +275,8 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         "samples": task_model.planner_config.samples if task_model.model else 0,
         "first_noise_scale": config.first_noise_scale if task_model.model and config.planner == "mppi" else 0.0,
         "cost": task_model.cost_name if task_model.model else "none",
-        "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed, "package_version": version("adaworld-robot"),
+        "task_set_version": TASK_SET_VERSION, "instance_seed": instance.seed,
+        "instance_hash": instance.fingerprint(), "package_version": version("adaworld-robot"),
     }
     return record, result
 
@@ -301,6 +302,17 @@ def check_same_config(existing: list[dict], task: str, config_hash: str, out: st
                 f"(config hash {old['config_hash']}, this run {config_hash}); use another --out")
 
 
+def check_same_instances(existing: list[dict], task: str, instances: list, out: str) -> None:
+    """A results file holds one task file's instances: refuse to add episodes once the file has been rebuilt."""
+    fingerprints = {instance.index: instance.fingerprint() for instance in instances}
+    for old in existing:
+        if old["task"] == task and old["instance_hash"] != fingerprints.get(int(old["instance"])):
+            raise ResultsError(
+                f"{out}: {task} instance {old['instance']} seed {old['seed']} ran on another task file (instance hash "
+                f"{old['instance_hash']}, the task file's now {fingerprints.get(int(old['instance']), 'none')}); "
+                "use another --out, or the task file it ran on")
+
+
 def run(config: RunConfig) -> list[dict]:
     """Every missing episode of the run; returns the records written now."""
     from functools import partial
@@ -324,6 +336,7 @@ def run(config: RunConfig) -> list[dict]:
         else:
             chosen = instances[:config.first_instances or None]
         plan_of_task[task] = chosen
+        check_same_instances(existing, task, instances, config.out)
     todo = [(task, instance, seed) for task in tasks for instance in plan_of_task[task] for seed in config.seeds
             if (task, instance.index, seed) not in done]
     total = sum(len(plan_of_task[t]) for t in tasks) * len(config.seeds)

@@ -39,6 +39,7 @@ class TaskStats:
     seeds: int
     instances: tuple[int, ...]
     task_set_version: int
+    instance_hashes: dict[int, str]  # instance index -> the fingerprint of the task instance it ran on
 
 
 def short_task(task: str) -> str:
@@ -59,13 +60,18 @@ def task_stats(records: list[dict]) -> dict[str, TaskStats]:
         versions = {int(row["task_set_version"]) for row in rows}
         if len(versions) > 1:
             raise ResultsError(f"{task}: records from task-set versions {sorted(versions)} mixed in one run")
-        stats[task] = TaskStats(float(rates.mean()), stderr, len(rows), len(rates),
-                                tuple(sorted({int(row["instance"]) for row in rows})), versions.pop())
+        hashes: dict[int, str] = {}
+        for row in rows:
+            if hashes.setdefault(int(row["instance"]), row["instance_hash"]) != row["instance_hash"]:
+                raise ResultsError(f"{task}: instance {row['instance']} ran on two different task files (instance "
+                                   f"hashes {hashes[int(row['instance'])]} and {row['instance_hash']}) in one run")
+        stats[task] = TaskStats(float(rates.mean()), stderr, len(rows), len(rates), tuple(sorted(hashes)),
+                                versions.pop(), hashes)
     return stats
 
 
 def check_comparable(model: str, stats: dict[str, TaskStats], oracle: dict[str, TaskStats]) -> None:
-    """Normalizing needs the same task-set version and the same instances per task."""
+    """Normalizing needs the same task-set version and the same instances per task, from the same task file."""
     for task, s in stats.items():
         if task not in oracle:  # left out of the aggregate, and named under the table
             continue
@@ -79,6 +85,10 @@ def check_comparable(model: str, stats: dict[str, TaskStats], oracle: dict[str, 
             raise ResultsError(f"cannot normalize {model} on {task}: different instances (only in {model}: "
                                f"{only_model or 'none'}; only in the oracle: {only_oracle or 'none'}); --instances "
                                "restricts every run to the ones given")
+        changed = [i for i in s.instances if s.instance_hashes[i] != o.instance_hashes[i]]
+        if changed:
+            raise ResultsError(f"cannot normalize {model} on {task}: instances {changed} are not the oracle's (another "
+                               "task file: the instance hashes differ)")
 
 
 def normalized_aggregate(stats: dict[str, TaskStats], oracle: dict[str, TaskStats]) -> float | None:
@@ -130,7 +140,8 @@ def build_table(config: TableConfig) -> dict:
              "no_oracle": [t for t in tasks if t not in oracle] if oracle else []}
     for name, stats in runs.items():
         table["models"][name] = {
-            "tasks": {t: vars(s) | {"instances": list(s.instances)} for t, s in stats.items()},
+            "tasks": {t: {k: v for k, v in vars(s).items() if k != "instance_hashes"} | {"instances": list(s.instances)}
+                      for t, s in stats.items()},
             "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
         }
