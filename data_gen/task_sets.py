@@ -5,7 +5,7 @@ An instance is made by resetting the env with its seed and running the noise-fre
 the first solved state of a success-defined task, is the goal, so every goal is reachable, and the goal image is
 rendered from it. Everything derives from the suite seed, the env id and the instance index, so the same command
 writes the same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a
-file whose version or env no longer matches.
+file whose version or env no longer matches. Each instance's fingerprint names it in vp2-eval's records.
 """
 from __future__ import annotations
 

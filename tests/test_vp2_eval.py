@@ -89,8 +89,8 @@ def test_table_refuses_to_normalize_across_instances_task_set_versions_or_task_f
     with pytest.raises(ResultsError, match="task-set version 2, the oracle's 1"):
         build_table(TableConfig(results=(model,), normalize_by=other_version))
     # the same indices and version, but instance 1 from a rebuilt task file (another script made its goal)
-    rebuilt = write_jsonl(tmp_path / "rebuilt.jsonl", [record("simulator", "vp2/A-v0", 0, 1, True),
-                                                       record("simulator", "vp2/A-v0", 1, 1, True, instance_hash="new")])
+    rebuilt = write_jsonl(tmp_path / "rebuilt.jsonl", [
+        record("simulator", "vp2/A-v0", 0, 1, True), record("simulator", "vp2/A-v0", 1, 1, True, instance_hash="new")])
     with pytest.raises(ResultsError, match=r"instances \[1\] are not the oracle's"):
         build_table(TableConfig(results=(model,), normalize_by=rebuilt))
     assert build_table(TableConfig(results=(model,), normalize_by=rebuilt, instances=(0,)))["models"]["m"][

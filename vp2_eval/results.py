@@ -52,8 +52,9 @@ def read_records(path: str) -> list[dict]:
             raise ResultsError(f"{path}: line {number} is not a JSON record") from None
         missing = [key for key in RECORD_KEYS if key not in record]
         if missing == ["instance_hash"]:
-            raise ResultsError(f"{path}: line {number} is from before records named their task instance (instance_hash, "
-                               "2026-12-17): rerun it, or add each record's instance.fingerprint() from its task file")
+            raise ResultsError(f"{path}: line {number} is from before records named their task instance "
+                               "(instance_hash, 2026-12-17): rerun it, or add the instance's "
+                               "data_gen.task_sets.load_task_file(<its task file>)[instance].fingerprint()")
         if missing:
             raise ResultsError(f"{path}: line {number} is not a vp2-eval episode record (missing {', '.join(missing)})")
         if record["protocol_version"] != PROTOCOL_VERSION:

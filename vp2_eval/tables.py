@@ -88,7 +88,7 @@ def check_comparable(model: str, stats: dict[str, TaskStats], oracle: dict[str, 
         changed = [i for i in s.instances if s.instance_hashes[i] != o.instance_hashes[i]]
         if changed:
             raise ResultsError(f"cannot normalize {model} on {task}: instances {changed} are not the oracle's (another "
-                               "task file: the instance hashes differ)")
+                               "task file: the instance hashes differ); --instances keeps the ones that agree")
 
 
 def normalized_aggregate(stats: dict[str, TaskStats], oracle: dict[str, TaskStats]) -> float | None:
