@@ -1,6 +1,6 @@
-"""vp2-eval: the runner's records and resume, the tables' arithmetic and refusals, the plug-ins and bad input."""
+"""vp2-eval run: the runner's records and resume, the models and costs it plans with, the plug-ins and bad input
+(the results files and tables: test_vp2_results.py)."""
 import dataclasses
-import json
 import os
 import signal
 import subprocess
@@ -14,110 +14,9 @@ import pytest
 
 from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
 from vp2_eval.runner import RunConfig, run
-from vp2_eval.tables import TableConfig, build_table, write_table
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PUSH_RED = "vp2/RoboDesk-PushRed-v1"
-
-
-def record(model, task, instance, seed, success, version=2, instance_hash=None):
-    return {"protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance, "seed": seed,
-            "success": success, "final_score": 0.0, "best_score": 0.0, "model": model, "checkpoint_hash": "",
-            "config_hash": "h", "task_set_version": version, "instance_hash": instance_hash or f"instance{instance}",
-            "package_version": "0"}
-
-
-def write_jsonl(path, records):
-    with open(path, "w") as f:
-        f.write("".join(json.dumps(r) + "\n" for r in records))
-    return str(path)
-
-
-def test_table_means_standard_errors_and_normalization_match_hand_computed_values(tmp_path):
-    a, b = "vp2/A-v0", "vp2/B-v0"
-    # model: task A seed 1: 1/2, seed 2: 2/2 -> 75 ± 25; task B: 0/2, 1/2 -> 25 ± 25
-    model = [record("m", a, 0, 1, True), record("m", a, 1, 1, False), record("m", a, 0, 2, True),
-             record("m", a, 1, 2, True), record("m", b, 0, 1, False), record("m", b, 1, 1, False),
-             record("m", b, 0, 2, True), record("m", b, 1, 2, False)]
-    # oracle: A 100 %, B 50 %
-    oracle = [record("simulator", t, i, s, t == a or i == 0) for t in (a, b) for i in (0, 1) for s in (1, 2)]
-    table = build_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", model),),
-                                    normalize_by=write_jsonl(tmp_path / "oracle.jsonl", oracle)))
-    tasks = table["models"]["m"]["tasks"]
-    assert tasks[a]["success_pct"] == pytest.approx(75.0) and tasks[a]["stderr_pct"] == pytest.approx(25.0)
-    assert tasks[b]["success_pct"] == pytest.approx(25.0) and tasks[b]["stderr_pct"] == pytest.approx(25.0)
-    # normalized: mean(75 / 100, 25 / 50) = 0.625
-    assert table["models"]["m"]["normalized_aggregate"] == pytest.approx(62.5)
-    text, paths = write_table(TableConfig(results=(str(tmp_path / "m.jsonl"),),
-                                          normalize_by=str(tmp_path / "oracle.jsonl"), out=str(tmp_path / "t")))
-    assert "75.00 ± 25.00" in text and "62.50" in text
-    assert sorted(os.path.basename(p) for p in paths) == ["eval_info.json", "success.png", "table.csv", "table.md"]
-    assert json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["m"]["normalized_aggregate"] == 62.5
-
-
-def test_tasks_the_oracle_never_solves_or_never_ran_are_left_out_of_the_aggregate_and_named(tmp_path):
-    a, b = "vp2/A-v0", "vp2/B-v0"
-    model = [record("m", t, 0, s, True) for t in (a, b) for s in (1, 2)]  # solves both
-    oracle = [record("simulator", t, 0, s, t == a) for t in (a, b) for s in (1, 2)]  # solves only A
-    text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", model),),
-                                      normalize_by=write_jsonl(tmp_path / "oracle.jsonl", oracle),
-                                      out=str(tmp_path / "t")))
-    assert json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["m"]["normalized_aggregate"] == 100.0
-    assert text.splitlines()[-1] == "normalized aggregate over the tasks the oracle solves; left out (oracle 0 %): B"
-    # a task the oracle never ran is left out too, and named
-    with_c = model + [record("m", "vp2/C-v0", 0, s, False) for s in (1, 2)]
-    text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", with_c),),
-                                      normalize_by=str(tmp_path / "oracle.jsonl"), out=str(tmp_path / "t")))
-    assert json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["m"]["normalized_aggregate"] == 100.0
-    assert text.splitlines()[-1] == "left out of the normalized aggregate (no oracle results): C"
-
-
-def test_table_refuses_to_normalize_across_instances_task_set_versions_or_task_files(tmp_path):
-    model = write_jsonl(tmp_path / "m.jsonl", [record("m", "vp2/A-v0", 0, 1, True), record("m", "vp2/A-v0", 1, 1, True)])
-    other_instances = write_jsonl(tmp_path / "o.jsonl", [record("simulator", "vp2/A-v0", 0, 1, True),
-                                                         record("simulator", "vp2/A-v0", 2, 1, True)])
-    with pytest.raises(ResultsError, match=r"different instances \(only in m: \[1\]; only in the oracle: \[2\]\)"):
-        build_table(TableConfig(results=(model,), normalize_by=other_instances))
-    # restricted to the instances both ran, they normalize: the model 1/1 on instance 0, the oracle 1/1
-    shared = build_table(TableConfig(results=(model,), normalize_by=other_instances, instances=(0,)))
-    assert shared["models"]["m"]["tasks"]["vp2/A-v0"]["instances"] == [0]
-    assert shared["models"]["m"]["normalized_aggregate"] == pytest.approx(100.0)
-    with pytest.raises(ResultsError, match=r"m.jsonl: no episode records of instances \[5\]"):
-        build_table(TableConfig(results=(model,), instances=(5,)))
-    other_version = write_jsonl(tmp_path / "v.jsonl", [record("simulator", "vp2/A-v0", i, 1, True, version=1)
-                                                       for i in (0, 1)])
-    with pytest.raises(ResultsError, match="task-set version 2, the oracle's 1"):
-        build_table(TableConfig(results=(model,), normalize_by=other_version))
-    # the same indices and version, but instance 1 from a rebuilt task file (another script made its goal)
-    rebuilt = write_jsonl(tmp_path / "rebuilt.jsonl", [
-        record("simulator", "vp2/A-v0", 0, 1, True), record("simulator", "vp2/A-v0", 1, 1, True, instance_hash="new")])
-    with pytest.raises(ResultsError, match=r"instances \[1\] are not the oracle's"):
-        build_table(TableConfig(results=(model,), normalize_by=rebuilt))
-    assert build_table(TableConfig(results=(model,), normalize_by=rebuilt, instances=(0,)))["models"]["m"][
-        "normalized_aggregate"] == pytest.approx(100.0)
-    mixed = write_jsonl(tmp_path / "mixed.jsonl", [record("m", "vp2/A-v0", 0, 1, True),
-                                                   record("m", "vp2/A-v0", 0, 2, True, instance_hash="new")])
-    with pytest.raises(ResultsError, match="instance 0 ran on two different task files"):
-        build_table(TableConfig(results=(mixed,)))
-
-
-def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp_path):
-    old = dict(record("m", "vp2/A-v0", 0, 1, True), protocol_version=PROTOCOL_VERSION + 1)
-    with pytest.raises(ResultsError, match="protocol version"):
-        read_records(write_jsonl(tmp_path / "old.jsonl", [old]))
-    with pytest.raises(ResultsError, match="line 1 is not a vp2-eval episode record"):
-        read_records(write_jsonl(tmp_path / "foreign.jsonl", [{"hello": 1}]))
-    unnamed = {k: v for k, v in record("m", "vp2/A-v0", 0, 1, True).items() if k != "instance_hash"}
-    with pytest.raises(ResultsError, match="line 1 is from before records named their task instance"):
-        read_records(write_jsonl(tmp_path / "unnamed.jsonl", [unnamed]))
-
-
-def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
-    path = write_jsonl(tmp_path / "r.jsonl", [record("m", "vp2/A-v0", 0, 1, True)])
-    with open(path, "a") as f:
-        f.write('{"protocol_version": 1, "task": "vp2/A')
-    assert len(read_records(path)) == 1
-    assert open(path).read().endswith("}\n")
 
 
 def _run_random(out, **overrides):
