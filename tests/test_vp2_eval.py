@@ -38,6 +38,14 @@ def test_random_runs_record_every_episode_deterministically_and_resume_skips_fin
     assert len(read_records(str(tmp_path / "b.jsonl"))) == 4
 
 
+def test_runs_take_every_tasks_instance_in_turn_so_a_stopped_run_leaves_whole_instances(tmp_path):
+    blue = "vp2/RoboDesk-PushBlue-v1"
+    written = _run_random(tmp_path / "a.jsonl", suite=(PUSH_RED, blue), instances=(3, 1), seeds=(1,))
+    assert [(r["task"], r["instance"]) for r in written] == [(PUSH_RED, 3), (blue, 3), (PUSH_RED, 1), (blue, 1)]
+    written = _run_random(tmp_path / "b.jsonl", suite=(PUSH_RED, blue), instances=(3, 1), seeds=(1,), order="task")
+    assert [(r["task"], r["instance"]) for r in written] == [(PUSH_RED, 3), (PUSH_RED, 1), (blue, 3), (blue, 1)]
+
+
 def test_a_resumed_run_refuses_to_add_episodes_on_a_rebuilt_task_file(tmp_path):
     import shutil
 
@@ -133,6 +141,7 @@ def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
     ({"planner": "lbfgs"}, "unknown planner 'lbfgs'; valid choices: mppi, cem"),
     ({"instances": (99,)}, r"instances \[99\] do not exist"),
     ({"precision": "fp16"}, "precision: unknown 'fp16'; valid choices: auto, fp32, bf16"),
+    ({"order": "seed"}, "order: unknown 'seed'; valid choices: instance, task"),
 ])
 def test_bad_input_is_one_clear_error(tmp_path, overrides, message):
     config = dict(model="random", suite=(PUSH_RED,), seeds=(1,), out=str(tmp_path / "r.jsonl"), progress=False,

@@ -21,6 +21,7 @@ LEARNED_MODELS = {"adaworld": "latent", "adaworld-discrete": "discrete", "action
 PLANNERS = ("mppi", "cem")
 EARLIER_FIRST_NOISE_SCALE = 0.5  # MPPI's first noise step before 2026-12-15, (1-β)·σ (VP²'s sampler: 1)
 COSTS = ("protocol", "pixel_sse")
+ORDERS = ("instance", "task")
 PRECISIONS = ("auto", "fp32", "bf16")
 # A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
 CHECKPOINT_FAMILIES = {"Robosuite": "robosuite_push", "RoboDesk": "robodesk", "MetaWorld": "metaworld"}
@@ -39,6 +40,9 @@ class RunConfig:
     instances: tuple[int, ...] = field(default=(), metadata={"help": "instance indices to run (default: all)"})
     first_instances: int = field(default=0, metadata={"help": "run only the first N instances of each task (0: all)"})
     seeds: tuple[int, ...] = field(default=(1, 2, 3, 4), metadata={"help": "planner seeds, one episode each"})
+    order: str = field(default="instance", metadata={
+        "help": "instance: every task's i-th instance before any task's next, so a run stopped early leaves whole "
+                "instances to tabulate; task: a task's instances before the next task's (the same episodes)"})
     planner: str = field(default="mppi", metadata={"help": f"{', '.join(PLANNERS)}"})
     samples: int = field(default=0, metadata={"help": "action sequences per plan (0: the protocol's 200, or 800 "
                                                      "for open_slide and open_drawer)"})
@@ -113,6 +117,8 @@ def validate(config: RunConfig) -> list[str]:
         raise ValueError(f"unknown cost {config.cost!r}; valid choices: {', '.join(COSTS)}")
     if not config.seeds:
         raise ValueError("seeds: give at least one seed")
+    if config.order not in ORDERS:
+        raise ValueError(f"order: unknown {config.order!r}; valid choices: {', '.join(ORDERS)}")
     from sim_envs import parallel
 
     parallel.check_backend(config.backend)
@@ -337,8 +343,11 @@ def run(config: RunConfig) -> list[dict]:
             chosen = instances[:config.first_instances or None]
         plan_of_task[task] = chosen
         check_same_instances(existing, task, instances, config.out)
-    todo = [(task, instance, seed) for task in tasks for instance in plan_of_task[task] for seed in config.seeds
-            if (task, instance.index, seed) not in done]
+    items = [(task, rank, instance, seed) for task in tasks for rank, instance in enumerate(plan_of_task[task])
+             for seed in config.seeds]
+    if config.order == "instance":
+        items.sort(key=lambda item: item[1])  # stable: the tasks in turn, then the seeds, within each rank
+    todo = [(task, instance, seed) for task, _, instance, seed in items if (task, instance.index, seed) not in done]
     total = sum(len(plan_of_task[t]) for t in tasks) * len(config.seeds)
     written: list[dict] = []
     successes = [bool(r["success"]) for r in existing if r["task"] in tasks]
