@@ -87,6 +87,22 @@ def test_mppi_mean_is_the_weighted_average_of_the_samples():
     np.testing.assert_allclose(mean, samples.mean(axis=0))  # equal rewards: equal weights
 
 
+@pytest.mark.parametrize("plan", [mppi_plan, cem_plan])
+def test_the_best_prediction_does_not_keep_the_batch_alive(plan):
+    """An episode keeps every plan's best prediction: a view into the batch kept 15 batches (1.6 GB for the oracle's
+    200 samples, 6 GB for the slide's 800) alive per episode, and growing memory slowed each planning call ~1 s."""
+    class Recording:
+        def predict(self, context_frames, actions):
+            self.batch = np.zeros((len(actions), actions.shape[1], 64, 64, 3), np.float32)
+            return self.batch
+    model = Recording()
+    config = MPPIConfig(samples=4, horizon=2, noise_std=(0.5, 0.5)) if plan is mppi_plan else CEMConfig(
+        samples=4, horizon=2, initial_std=(0.5, 0.5), iterations=1)
+    _, info = plan(model, np.zeros((2, 64, 64, 3)), np.zeros((64, 64, 3)), sse_cost, config, np.random.default_rng(0))
+    assert info["best_prediction"].shape == (3, 64, 64, 3)
+    assert not np.shares_memory(info["best_prediction"], model.batch)
+
+
 @pytest.mark.parametrize("planner", ["mppi", "cem"])
 def test_planning_moves_the_point_mass_to_the_goal(planner):
     model = PointMass()

@@ -103,7 +103,9 @@ def mppi_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost:
     weights = mppi_weights(rewards, config.gamma)
     new_mean = np.einsum("s,sha->ha", weights, sequences)
     best = int(np.argmax(rewards))
-    return new_mean, {"rewards": rewards, "best_reward": float(rewards[best]), "best_prediction": predicted[best]}
+    # a copy: a view would keep the whole batch's frames alive as long as the episode keeps its best prediction
+    return new_mean, {"rewards": rewards, "best_reward": float(rewards[best]),
+                      "best_prediction": predicted[best].copy()}
 
 
 def cem_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost: CostFunction, config: CEMConfig,
@@ -122,5 +124,5 @@ def cem_plan(model: PlanningModel, context: np.ndarray, goal: np.ndarray, cost: 
         order = np.argsort(rewards)[::-1][:elites]
         mean, std = sequences[order].mean(axis=0), sequences[order].std(axis=0)
         if rewards[order[0]] > best_reward:
-            best_reward, best_prediction = float(rewards[order[0]]), predicted[order[0]]
+            best_reward, best_prediction = float(rewards[order[0]]), predicted[order[0]].copy()  # see mppi_plan
     return mean, {"best_reward": best_reward, "best_prediction": best_prediction}
