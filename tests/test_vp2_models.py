@@ -1,4 +1,8 @@
-"""The simulator oracle plays each sequence from the synced state, exactly as the env would."""
+"""The simulator oracle plays each sequence from the synced state, exactly as the env would; planning processes
+keep the memory they free."""
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -55,3 +59,23 @@ def test_the_committed_checkpoints_load_under_their_model_names(model, family, a
     context = np.random.default_rng(0).uniform(0, 1, (2, 2, 64, 64, 3)).astype(np.float32)  # as the planner gives it
     frames = planning_model.predict(context, np.zeros((2, 3, action_dim), np.float32))
     assert frames.shape == (2, 3, 64, 64, 3) and 0.0 <= frames.min() and frames.max() <= 1.0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
+def test_a_planning_process_keeps_the_memory_it_freed():
+    """Planning allocates each call's frames afresh; pages handed back to the kernel cost ~50 µs each to touch
+    again on sandboxed kernels (seconds per call), so vp2-eval's processes keep them."""
+    script = """
+import numpy as np
+from vp2_eval.memory import keep_freed_memory
+def rss_mb():
+    return int(open("/proc/self/statm").read().split()[1]) * 4096 / 2**20
+assert keep_freed_memory()
+frames = np.ones((200, 11, 64, 64, 3), np.float32)  # a 200-sample plan's predicted batch, 108 MB
+held = rss_mb()
+del frames
+print(held - rss_mb())
+"""
+    returned_mb = float(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                                       check=True).stdout)
+    assert returned_mb < 1.0

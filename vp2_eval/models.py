@@ -16,7 +16,9 @@ _WORKER_ENV = None
 def _worker_init(env_id: str) -> None:
     global _WORKER_ENV
     import sim_envs
+    from vp2_eval.memory import keep_freed_memory
 
+    keep_freed_memory()  # every call's frames again (see vp2_eval.memory)
     _close_worker_env()
     _WORKER_ENV = sim_envs.make(env_id).unwrapped
 

@@ -135,8 +135,10 @@ class TaskModel:
 
     def __init__(self, config: RunConfig, task: str, action_dim: int):
         from vp2_eval.costs import pixel_sse
+        from vp2_eval.memory import keep_freed_memory
         from vp2_eval.planners import CEMConfig
 
+        keep_freed_memory()  # this process plans: its batches' memory is needed again at the next call
         self.config, self.task, self.sync = config, task, None
         self.checkpoint_hash = ""
         mppi = protocol_mppi(task, action_dim)
