@@ -64,7 +64,7 @@ def test_the_committed_checkpoints_load_under_their_model_names(model, family, a
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
 def test_a_planning_process_keeps_the_memory_it_freed():
     """Planning allocates each call's frames afresh; pages handed back to the kernel cost ~50 µs each to touch
-    again on sandboxed kernels (seconds per call), so vp2-eval's processes keep them."""
+    again in a VM that reports free pages to its host (seconds per call), so vp2-eval's processes keep them."""
     script = """
 import numpy as np
 from vp2_eval.memory import keep_freed_memory

@@ -2,10 +2,10 @@
 
 Every planning call allocates its batch's frames afresh: 200 × 11 frames are 108 MB as floats, the slide's 800 × 11
 are 432 MB, and the costs take as much again. glibc serves every block over 32 MB with its own mapping and unmaps it
-when freed. Mapping fresh pages is cheap on most kernels, but on sandboxed ones (gVisor, where our campaigns run) the
-pages a process has left idle for seconds are reclaimed, and touching them again cost ~50 µs a page: 5-10 s of a
-50-s slide call, ~3 s of a 12-s RoboDesk call. Serving every block from the heap and never trimming it keeps the
-pages: the process holds on to its peak memory, which its next call needs again anyway.
+when freed. Mapping fresh pages is cheap on most machines, but in a VM that reports free pages to its host (our
+Firecracker VM: ``page_reporting`` on its kernel command line) memory freed for a few seconds goes back to the host,
+and touching it again cost ~50 µs a page: 5-10 s of a 50-s slide call. Serving every block from the heap and never
+trimming it keeps the pages: the process holds on to its peak memory, which its next call needs again anyway.
 """
 from __future__ import annotations
 
