@@ -4,11 +4,16 @@ results back to the caller as they finish, so whatever the caller writes comes o
 
 Simulators render, and a process that rendered must never fork: the local pool spawns its workers, and Ray's
 workers are fresh processes started by its raylet. Each worker imports ``sim_envs`` (fixing the GL backend) before
-anything else, and keeps whatever envs the function caches for the next item it gets.
+anything else, and keeps whatever envs the function caches for the next item it gets. A spawned worker ends when
+the process that started it ends, however that ended (see ``die_with_parent``).
 """
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -16,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 BACKENDS = ("local", "ray")
+PR_SET_PDEATHSIG = 1  # prctl's option (linux/prctl.h)
 
 
 @dataclass(frozen=True)
@@ -35,7 +41,28 @@ def check_backend(backend: str) -> None:
             raise ValueError("backend 'ray' needs Ray: pip install 'adaworld-robot[ray]'") from None
 
 
-def _worker_init() -> None:
+def die_with_parent(parent_pid: int) -> bool:
+    """Have the kernel end this process when ``parent_pid``, the process that spawned it, ends. Without it a driver
+    killed by SIGTERM or SIGKILL (a scheduler's time limit, ``timeout``, a preemption) leaves its workers
+    simulating for nobody until their current item ends, each holding a core. Linux only (prctl); returns whether
+    it took."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return False
+    prctl.argtypes, prctl.restype = [ctypes.c_int, ctypes.c_ulong], ctypes.c_int
+    if prctl(PR_SET_PDEATHSIG, signal.SIGTERM) != 0:
+        return False
+    if os.getppid() != parent_pid:  # the parent ended before the request took: nobody will signal us
+        os._exit(1)
+    return True
+
+
+def _worker_init(parent_pid: int | None = None) -> None:
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     import sim_envs  # noqa: F401  (GL backend before mujoco, in every worker)
 
 
@@ -64,7 +91,7 @@ def imap_unordered(function: Callable[[Any], Any], items: Iterable[Any], backend
 
 def _pool_imap(function, items, workers):
     context = multiprocessing.get_context("spawn")  # a process that rendered must never fork
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),))
     try:
         pending = {pool.submit(function, item): item for item in items}
         while pending:

@@ -7,16 +7,21 @@ frame). A model that needs the simulator's state (the oracle) also has ``sync(st
 from __future__ import annotations
 
 import multiprocessing
+import os
 
 import numpy as np
 
 _WORKER_ENV = None
 
 
-def _worker_init(env_id: str) -> None:
+def _worker_init(env_id: str, parent_pid: int | None = None) -> None:
     global _WORKER_ENV
     import sim_envs
+    from sim_envs.parallel import die_with_parent
     from vp2_eval.memory import keep_freed_memory
+
+    if parent_pid is not None:
+        die_with_parent(parent_pid)  # a killed evaluation takes its workers with it
 
     keep_freed_memory()  # every call's frames again (see vp2_eval.memory)
     _close_worker_env()
@@ -75,7 +80,7 @@ class SimulatorModel:
         self.env_id, self.workers = env_id, workers
         self._state: np.ndarray | None = None
         if workers > 1:
-            self._pool = multiprocessing.get_context("spawn").Pool(workers, _worker_init, (env_id,))
+            self._pool = multiprocessing.get_context("spawn").Pool(workers, _worker_init, (env_id, os.getpid()))
         else:
             _worker_init(env_id)
             self._pool = None
