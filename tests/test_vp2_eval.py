@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
-from vp2_eval.runner import RunConfig, run
+from vp2_eval.runner import RunConfig, cpu_model, run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PUSH_RED = "vp2/RoboDesk-PushRed-v1"
@@ -171,8 +171,9 @@ def test_a_checkpoint_for_another_action_space_is_refused(tmp_path):
                       out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
 
 
-def test_a_learned_models_records_say_its_arithmetic_and_thread_count(tmp_path):
-    """bf16 plans differ with the torch thread count, so a record must say what ran to be reproduced."""
+def test_a_learned_models_records_say_its_arithmetic_thread_count_and_cpu(tmp_path):
+    """bf16 plans differ with the torch thread count, and timings with the processor, so a record must say what ran
+    to be reproduced."""
     from adaworld_robot import checkpoints
     from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
     from adaworld_robot.world_model import WorldModel, WorldModelConfig
@@ -188,6 +189,7 @@ def test_a_learned_models_records_say_its_arithmetic_and_thread_count(tmp_path):
                             progress=False, cost="pixel_sse", extremes=False))
     assert [(r["model"], r["precision"], r["torch_threads"]) for r in records] == [("adaworld", "fp32", 1)]
     assert read_records(str(tmp_path / "r.jsonl"))[0]["torch_threads"] == 1
+    assert records[0]["cpu"] == cpu_model() and records[0]["cpu"].strip()
 
 
 def test_learned_models_plan_in_bf16_where_the_cpu_has_it_with_frames_close_to_fp32(tmp_path, monkeypatch):

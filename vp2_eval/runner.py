@@ -203,6 +203,19 @@ class TaskModel:
             self.model.close()
 
 
+def cpu_model() -> str:
+    """The processor's model name, for each record: timings, and whether bf16 is native, depend on it."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+    return platform.processor() or platform.machine()
+
+
 def episode_rng(task: str, instance: int, seed: int) -> np.random.Generator:
     return np.random.default_rng([seed, zlib.crc32(task.encode()), instance])
 
@@ -279,6 +292,7 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
         "precision": getattr(task_model.model, "precision", ""),  # a learned model's arithmetic, fp32 or bf16
         "torch_threads": getattr(task_model.model, "threads", 0),  # ... and its torch threads (0: no torch model)
+        "cpu": cpu_model(),
         "config_hash": task_model.config_hash, "planner": config.planner if task_model.model else "none",
         "samples": task_model.planner_config.samples if task_model.model else 0,
         "first_noise_scale": config.first_noise_scale if task_model.model and config.planner == "mppi" else 0.0,
