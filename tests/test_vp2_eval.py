@@ -12,8 +12,8 @@ import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
 import numpy as np
 import pytest
 
-from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
-from vp2_eval.runner import RunConfig, cpu_model, run
+from vp2_eval.results import PROTOCOL_VERSION, ResultsError, cpu_model, read_records
+from vp2_eval.runner import RunConfig, run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PUSH_RED = "vp2/RoboDesk-PushRed-v1"

@@ -3,9 +3,11 @@ the episode in flight and a table can be rebuilt from the files alone.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import platform
 
 PROTOCOL_VERSION = 1  # bump when the episode, the success judgement or the record's meaning changes
 RECORD_KEYS = ("protocol_version", "task", "instance", "seed", "success", "final_score", "best_score", "model",
@@ -72,6 +74,19 @@ def append_record(path: str, record: dict) -> None:
         f.write(json.dumps(record, sort_keys=True) + "\n")
         f.flush()
         os.fsync(f.fileno())
+
+
+@functools.cache
+def cpu_model() -> str:
+    """The processor's model name, for each record (read once per process): timings, and whether bf16 is native, depend on it."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def episode_key(record: dict) -> tuple[str, int, int]:

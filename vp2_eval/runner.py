@@ -10,8 +10,8 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, episode_key, file_hash, read_records,
-                              stable_hash)
+from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key, file_hash,
+                              read_records, stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
 
 BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "action-agnostic", "optical-flow")
@@ -201,19 +201,6 @@ class TaskModel:
     def close(self) -> None:
         if hasattr(self.model, "close"):
             self.model.close()
-
-
-def cpu_model() -> str:
-    """The processor's model name, for each record: timings, and whether bf16 is native, depend on it."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-    return platform.processor() or platform.machine()
 
 
 def episode_rng(task: str, instance: int, seed: int) -> np.random.Generator:
