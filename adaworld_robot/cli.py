@@ -30,7 +30,9 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides
             parser.add_argument(flag, nargs="+", default=list(default), help=help_text, required=not default,
                                 type=type(default[0]) if default else str)
         else:
-            parser.add_argument(flag, type=type(default), default=default, help=f"{help_text} (default: {default})")
+            # an empty default means "none" or the help's own "(default: ...)"; printing it says nothing
+            shown = "" if default == "" or "(default" in help_text else f" (default: {default})"
+            parser.add_argument(flag, type=type(default), default=default, help=help_text + shown)
 
 
 def config_from_arguments(config_type, args: argparse.Namespace):

@@ -109,7 +109,9 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_type, positiona
                 parser.add_argument(name, nargs="*" if f.name in positional else "+", type=element,
                                     default=list(default), help=help_text + shown, **destination)
         else:
-            parser.add_argument(name, type=type(default), default=default, help=f"{help_text} (default: {default})")
+            # an empty default means "none" or the help's own "(default: ...)"; printing it says nothing
+            shown = "" if default == "" or "(default" in help_text else f" (default: {default})"
+            parser.add_argument(name, type=type(default), default=default, help=help_text + shown)
 
 
 def _tuple_element_type(annotation) -> type:

@@ -107,3 +107,33 @@ def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
         f.write('{"protocol_version": 1, "task": "vp2/A')
     assert len(read_records(path)) == 1
     assert open(path).read().endswith("}\n")
+
+
+def test_a_table_over_episodes_planned_in_bf16_and_fp32_says_how_many_of_each(tmp_path):
+    a = "vp2/A-v0"
+    mixed = [record("m", a, i, 1, True) | {"precision": "bf16" if i < 3 else "fp32"} for i in range(4)]
+    same = [record("n", a, i, 1, False) | {"precision": "fp32"} for i in range(4)]
+    text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", mixed),
+                                               write_jsonl(tmp_path / "n.jsonl", same)), out=str(tmp_path / "t")))
+    assert text.splitlines()[-1] == "planned in mixed arithmetic (episodes): m bf16 3, fp32 1"
+    assert json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["n"]["precision_episodes"] == {"fp32": 4}
+
+
+@pytest.mark.parametrize("command", [["table"], ["run"], ["report"]])
+def test_help_never_shows_an_empty_default(command, capsys):
+    from vp2_eval.cli import main
+
+    with pytest.raises(SystemExit):
+        main([*command, "--help"])
+    out = capsys.readouterr().out
+    assert "--out" in out and "(default: )" not in out
+
+
+def test_a_report_goes_into_a_folder_it_makes_and_carries_the_tables_notes(tmp_path):
+    from vp2_eval.report import ReportConfig, build_report
+
+    a, b = "vp2/A-v0", "vp2/B-v0"
+    write_jsonl(tmp_path / "m.jsonl", [record("m", t, 0, s, True) for t in (a, b) for s in (1, 2)])
+    write_jsonl(tmp_path / "oracle.jsonl", [record("simulator", t, 0, s, t == a) for t in (a, b) for s in (1, 2)])
+    page = open(build_report(ReportConfig(results=str(tmp_path), out=str(tmp_path / "new" / "report.html")))).read()
+    assert "left out (oracle 0 %): B" in page and "episodes: m 4, simulator 4" in page

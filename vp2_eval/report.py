@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 from vp2_eval.extremes import episodes_folder, gif_name
 from vp2_eval.results import ResultsError, read_records
-from vp2_eval.tables import TableConfig, bar_chart, build_table, short_task
+from vp2_eval.tables import TableConfig, bar_chart, build_table, short_task, table_notes
 
 ORACLE_FILE = "oracle.jsonl"
 
@@ -55,7 +55,7 @@ def _table_html(table: dict) -> str:
                     f"{extra}</tr>")
     extra_head = "<th>aggregate (normalized)</th>" if normalized else ""
     return (f"<table><tr><th>model</th>{head}<th>mean success %</th>{extra_head}</tr>{''.join(rows)}</table>"
-            "<p><small>success % per task: mean ± standard error over seeds</small></p>")
+            + "".join(f"<p><small>{html.escape(note)}</small></p>" for note in table_notes(table)))
 
 
 def _episodes_html(results_files: list[str], tasks: list[str]) -> str:
@@ -116,6 +116,7 @@ def build_report(config: ReportConfig) -> str:
     except ResultsError as refused:  # e.g. a run on other instances than the oracle's: show it, unnormalized
         table = build_table(TableConfig(results=tuple(files), instances=config.instances))
         note = f"not normalized: {html.escape(str(refused))}"
+    os.makedirs(os.path.dirname(os.path.abspath(config.out)) or ".", exist_ok=True)
     chart = io.BytesIO()
     chart_path = config.out + ".chart.png"
     bar_chart(table, chart_path)
@@ -129,7 +130,6 @@ def build_report(config: ReportConfig) -> str:
             f"<img src=\"{data_uri(chart.getvalue(), 'image/png')}\" alt=\"success per task and model\">"
             f"<h2>Best and worst episodes</h2><p>each GIF: executed | predicted by the chosen plan | goal</p>"
             f"{_episodes_html(files, table['tasks'])}{CHECK_SCRIPT}</body></html>")
-    os.makedirs(os.path.dirname(os.path.abspath(config.out)) or ".", exist_ok=True)
 
     def write(tmp: str) -> None:
         with open(tmp, "w") as f:

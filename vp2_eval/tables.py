@@ -10,7 +10,7 @@ import csv
 import io
 import json
 import os
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,12 +109,20 @@ def chosen_records(path: str, instances: tuple[int, ...]) -> list[dict]:
     return records
 
 
+def precision_episodes(records: list[dict]) -> dict[str, int]:
+    """Episodes per arithmetic a learned model planned in (records without one, the oracle's, are not counted): a
+    campaign resumed on another processor can mix bf16 and fp32, and the table should say so rather than hide it."""
+    counts = Counter(r.get("precision") for r in records if r.get("precision"))
+    return dict(sorted(counts.items()))
+
+
 def build_table(config: TableConfig) -> dict:
     if not config.results:
         raise ValueError("results: give at least one results file")
     if any(i < 0 for i in config.instances):
         raise ValueError(f"instances: indices must be >= 0, got {list(config.instances)}")
     runs: dict[str, dict[str, TaskStats]] = {}
+    arithmetic: dict[str, dict[str, int]] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
@@ -124,6 +132,7 @@ def build_table(config: TableConfig) -> dict:
         if name in runs:
             name = os.path.splitext(os.path.basename(path))[0]
         runs[name] = task_stats(records)
+        arithmetic[name] = precision_episodes(records)
     oracle = None
     if config.normalize_by:
         if not os.path.exists(config.normalize_by):
@@ -144,6 +153,7 @@ def build_table(config: TableConfig) -> dict:
                       for t, s in stats.items()},
             "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
+            "precision_episodes": arithmetic[name],
         }
     return table
 
@@ -164,18 +174,27 @@ def markdown(table: dict) -> str:
             value = model["normalized_aggregate"]
             cells.append("-" if value is None else f"{value:.2f}")
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join([*lines, "", *table_notes(table)])
+
+
+def table_notes(table: dict) -> list[str]:
+    """The lines under a table: what its cells mean, and what the aggregate leaves out or pools."""
+    lines = []
     episodes = {name: sum(s["episodes"] for s in m["tasks"].values()) for name, m in table["models"].items()}
-    lines.append("")
     lines.append("success % per task: mean ± standard error over seeds; episodes: "
                  + ", ".join(f"{name} {n}" for name, n in episodes.items())
                  + ("" if table["instances"] == "all" else f"; instances {table['instances']} only"))
+    mixed = {name: m["precision_episodes"] for name, m in table["models"].items() if len(m["precision_episodes"]) > 1}
+    if mixed:
+        lines.append("planned in mixed arithmetic (episodes): " + "; ".join(
+            f"{name} " + ", ".join(f"{p} {n}" for p, n in counts.items()) for name, counts in mixed.items()))
     if table["not_normalized"]:
         lines.append("normalized aggregate over the tasks the oracle solves; left out (oracle 0 %): "
                      + ", ".join(map(short_task, table["not_normalized"])))
     if table["no_oracle"]:
         lines.append("left out of the normalized aggregate (no oracle results): "
                      + ", ".join(map(short_task, table["no_oracle"])))
-    return "\n".join(lines)
+    return lines
 
 
 def csv_text(table: dict) -> str:
