@@ -137,3 +137,16 @@ def test_a_report_goes_into_a_folder_it_makes_and_carries_the_tables_notes(tmp_p
     write_jsonl(tmp_path / "oracle.jsonl", [record("simulator", t, 0, s, t == a) for t in (a, b) for s in (1, 2)])
     page = open(build_report(ReportConfig(results=str(tmp_path), out=str(tmp_path / "new" / "report.html")))).read()
     assert "left out (oracle 0 %): B" in page and "episodes: m 4, simulator 4" in page
+
+
+def test_the_table_gives_median_seconds_per_episode_and_planning_call_from_the_records_clocks(tmp_path):
+    a = "vp2/A-v0"
+    planned = [record("m", a, i, 1, False) | {"episode_seconds": e, "planning_call_seconds": c}
+               for i, (e, c) in enumerate([(10.0, 1.0), (30.0, 2.0), (20.0, 4.0)])]
+    unplanned = [record("random", a, i, 1, False) | {"episode_seconds": 2.0, "planning_call_seconds": 0.0}
+                 for i in range(3)]
+    text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", planned),
+                                               write_jsonl(tmp_path / "r.jsonl", unplanned)), out=str(tmp_path / "t")))
+    assert text.splitlines()[-2:] == ["| m | 20.0 / 2.0 |", "| random | 2.0 / - |"]
+    rows = open(tmp_path / "t" / "table.csv").read().splitlines()
+    assert rows[1].endswith(",20.000,2.000") and rows[2].endswith(",2.000,")

@@ -116,6 +116,20 @@ def precision_episodes(records: list[dict]) -> dict[str, int]:
     return dict(sorted(counts.items()))
 
 
+def median_seconds(records: list[dict]) -> dict[str, dict[str, float | None]]:
+    """Per task, the median episode and planning call in seconds (what a sitting costs; the records' own clocks, so
+    a run resumed on another machine pools both). ``planning_call`` is None for a model that does not plan."""
+    by_task: dict[str, list[dict]] = defaultdict(list)
+    for record in records:
+        if "episode_seconds" in record:
+            by_task[record["task"]].append(record)
+    return {task: {"episode": float(np.median([r["episode_seconds"] for r in rows])),
+                   "planning_call": float(np.median(calls)) if (calls := [r["planning_call_seconds"] for r in rows
+                                                                           if r.get("planning_call_seconds")])
+                   else None}
+            for task, rows in by_task.items()}
+
+
 def build_table(config: TableConfig) -> dict:
     if not config.results:
         raise ValueError("results: give at least one results file")
@@ -123,6 +137,7 @@ def build_table(config: TableConfig) -> dict:
         raise ValueError(f"instances: indices must be >= 0, got {list(config.instances)}")
     runs: dict[str, dict[str, TaskStats]] = {}
     arithmetic: dict[str, dict[str, int]] = {}
+    seconds: dict[str, dict] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
@@ -133,6 +148,7 @@ def build_table(config: TableConfig) -> dict:
             name = os.path.splitext(os.path.basename(path))[0]
         runs[name] = task_stats(records)
         arithmetic[name] = precision_episodes(records)
+        seconds[name] = median_seconds(records)
     oracle = None
     if config.normalize_by:
         if not os.path.exists(config.normalize_by):
@@ -154,6 +170,7 @@ def build_table(config: TableConfig) -> dict:
             "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
             "precision_episodes": arithmetic[name],
+            "median_seconds": seconds[name],
         }
     return table
 
@@ -174,7 +191,25 @@ def markdown(table: dict) -> str:
             value = model["normalized_aggregate"]
             cells.append("-" if value is None else f"{value:.2f}")
         lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join([*lines, "", *table_notes(table)])
+    return "\n".join([*lines, "", *table_notes(table), *timing_lines(table)])
+
+
+def timing_lines(table: dict) -> list[str]:
+    """A second table, when the records carry their clocks: median seconds per episode / per planning call."""
+    models = {name: m["median_seconds"] for name, m in table["models"].items() if m["median_seconds"]}
+    if not models:
+        return []
+    tasks = table["tasks"]
+    lines = ["", "median seconds per episode / per planning call:", "",
+             "| model | " + " | ".join(map(short_task, tasks)) + " |", "|" + "---|" * (len(tasks) + 1)]
+    for name, per_task in models.items():
+        cells = []
+        for task in tasks:
+            t = per_task.get(task)
+            cells.append("-" if t is None else f"{t['episode']:.1f} / "
+                         + ("-" if t["planning_call"] is None else f"{t['planning_call']:.1f}"))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def table_notes(table: dict) -> list[str]:
@@ -200,12 +235,15 @@ def table_notes(table: dict) -> list[str]:
 def csv_text(table: dict) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["model", "task", "success_pct", "stderr_pct", "episodes", "seeds", "normalized_aggregate"])
+    writer.writerow(["model", "task", "success_pct", "stderr_pct", "episodes", "seeds", "normalized_aggregate",
+                     "median_episode_seconds", "median_planning_call_seconds"])
     for name, model in table["models"].items():
         for task, s in model["tasks"].items():
+            t = model["median_seconds"].get(task, {})
             writer.writerow([name, task, f"{s['success_pct']:.4f}", f"{s['stderr_pct']:.4f}", s["episodes"],
                              s["seeds"], "" if model["normalized_aggregate"] is None
-                             else f"{model['normalized_aggregate']:.4f}"])
+                             else f"{model['normalized_aggregate']:.4f}",
+                             *("" if t.get(k) is None else f"{t[k]:.3f}" for k in ("episode", "planning_call"))])
     return buffer.getvalue()
 
 
