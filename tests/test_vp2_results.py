@@ -150,3 +150,7 @@ def test_the_table_gives_median_seconds_per_episode_and_planning_call_from_the_r
     assert text.splitlines()[-2:] == ["| m | 20.0 / 2.0 |", "| random | 2.0 / - |"]
     rows = open(tmp_path / "t" / "table.csv").read().splitlines()
     assert rows[1].endswith(",20.000,2.000") and rows[2].endswith(",2.000,")
+    # clocks from two processors are pooled, and the table says how many episodes each gave
+    planned[0]["cpu"] = "AMD EPYC"
+    text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", planned),), out=str(tmp_path / "t")))
+    assert text.splitlines()[-1] == "clocks pooled over processors (episodes): m AMD EPYC 1, unnamed 2"

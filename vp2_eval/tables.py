@@ -116,6 +116,11 @@ def precision_episodes(records: list[dict]) -> dict[str, int]:
     return dict(sorted(counts.items()))
 
 
+def cpu_episodes(records: list[dict]) -> dict[str, int]:
+    """Episodes per processor the records name (``unnamed`` before records carried ``cpu``): the clocks depend on it."""
+    return dict(sorted(Counter(r.get("cpu") or "unnamed" for r in records).items()))
+
+
 def median_seconds(records: list[dict]) -> dict[str, dict[str, float | None]]:
     """Per task, the median episode and planning call in seconds (what a sitting costs; the records' own clocks, so
     a run resumed on another machine pools both). ``planning_call`` is None for a model that does not plan."""
@@ -138,6 +143,7 @@ def build_table(config: TableConfig) -> dict:
     runs: dict[str, dict[str, TaskStats]] = {}
     arithmetic: dict[str, dict[str, int]] = {}
     seconds: dict[str, dict] = {}
+    processors: dict[str, dict[str, int]] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
@@ -149,6 +155,7 @@ def build_table(config: TableConfig) -> dict:
         runs[name] = task_stats(records)
         arithmetic[name] = precision_episodes(records)
         seconds[name] = median_seconds(records)
+        processors[name] = cpu_episodes(records)
     oracle = None
     if config.normalize_by:
         if not os.path.exists(config.normalize_by):
@@ -171,6 +178,7 @@ def build_table(config: TableConfig) -> dict:
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
             "precision_episodes": arithmetic[name],
             "median_seconds": seconds[name],
+            "cpu_episodes": processors[name],
         }
     return table
 
@@ -209,6 +217,11 @@ def timing_lines(table: dict) -> list[str]:
             cells.append("-" if t is None else f"{t['episode']:.1f} / "
                          + ("-" if t["planning_call"] is None else f"{t['planning_call']:.1f}"))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    pooled = {name: table["models"][name]["cpu_episodes"] for name in models
+              if len(table["models"][name]["cpu_episodes"]) > 1}
+    if pooled:
+        lines += ["", "clocks pooled over processors (episodes): " + "; ".join(
+            f"{name} " + ", ".join(f"{cpu} {n}" for cpu, n in counts.items()) for name, counts in pooled.items())]
     return lines
 
 
