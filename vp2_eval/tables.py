@@ -109,30 +109,28 @@ def chosen_records(path: str, instances: tuple[int, ...]) -> list[dict]:
     return records
 
 
-def precision_episodes(records: list[dict]) -> dict[str, int]:
-    """Episodes per arithmetic a learned model planned in (records without one, the oracle's, are not counted): a
-    campaign resumed on another processor can mix bf16 and fp32, and the table should say so rather than hide it."""
-    counts = Counter(r.get("precision") for r in records if r.get("precision"))
+def episodes_by(records: list[dict], key: str, unnamed: str = "") -> dict[str, int]:
+    """Episodes per value of a record field: the arithmetic a learned model planned in (``precision``) or the
+    processor (``cpu``). A campaign resumed on another machine can mix both, and the table says so rather than pool
+    them silently. Records without the field count as ``unnamed``, or not at all when it is empty."""
+    counts = Counter(r.get(key) or unnamed for r in records)
+    counts.pop("", None)
     return dict(sorted(counts.items()))
 
 
-def cpu_episodes(records: list[dict]) -> dict[str, int]:
-    """Episodes per processor the records name (``unnamed`` before records carried ``cpu``): the clocks depend on it."""
-    return dict(sorted(Counter(r.get("cpu") or "unnamed" for r in records).items()))
-
-
 def median_seconds(records: list[dict]) -> dict[str, dict[str, float | None]]:
-    """Per task, the median episode and planning call in seconds (what a sitting costs; the records' own clocks, so
-    a run resumed on another machine pools both). ``planning_call`` is None for a model that does not plan."""
+    """Per task, the median episode and planning call in seconds (what a sitting costs, from the records' own
+    clocks). ``planning_call`` is None for a model that does not plan."""
     by_task: dict[str, list[dict]] = defaultdict(list)
     for record in records:
         if "episode_seconds" in record:
             by_task[record["task"]].append(record)
-    return {task: {"episode": float(np.median([r["episode_seconds"] for r in rows])),
-                   "planning_call": float(np.median(calls)) if (calls := [r["planning_call_seconds"] for r in rows
-                                                                           if r.get("planning_call_seconds")])
-                   else None}
-            for task, rows in by_task.items()}
+    medians = {}
+    for task, rows in by_task.items():
+        calls = [r["planning_call_seconds"] for r in rows if r.get("planning_call_seconds")]
+        medians[task] = {"episode": float(np.median([r["episode_seconds"] for r in rows])),
+                         "planning_call": float(np.median(calls)) if calls else None}
+    return medians
 
 
 def build_table(config: TableConfig) -> dict:
@@ -153,9 +151,9 @@ def build_table(config: TableConfig) -> dict:
         if name in runs:
             name = os.path.splitext(os.path.basename(path))[0]
         runs[name] = task_stats(records)
-        arithmetic[name] = precision_episodes(records)
+        arithmetic[name] = episodes_by(records, "precision")
         seconds[name] = median_seconds(records)
-        processors[name] = cpu_episodes(records)
+        processors[name] = episodes_by(records, "cpu", unnamed="unnamed")
     oracle = None
     if config.normalize_by:
         if not os.path.exists(config.normalize_by):
