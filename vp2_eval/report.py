@@ -46,9 +46,10 @@ def _table_html(table: dict) -> str:
     for name, model in table["models"].items():
         cells = []
         for task in tasks:
-            s = model["tasks"].get(task)
+            s, seconds = model["tasks"].get(task), model["median_seconds"].get(task)
+            took = f", median {seconds['episode']:.0f} s" if seconds else ""
             cells.append(f"<td>{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}<br><small>{s['episodes']} episodes"
-                         "</small></td>" if s else "<td>-</td>")
+                         f"{took}</small></td>" if s else "<td>-</td>")
         aggregate = model["normalized_aggregate"]
         extra = f"<td>{'-' if aggregate is None else f'{aggregate:.2f}'}</td>" if normalized else ""
         rows.append(f"<tr><th>{html.escape(name)}</th>{''.join(cells)}<td>{model['mean_success_pct']:.2f}</td>"
