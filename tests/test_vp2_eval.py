@@ -313,6 +313,32 @@ def test_stopping_at_success_keeps_the_success_and_ends_the_episode_at_its_first
     assert runs[False]["success"] and runs[False]["steps_played"] == 15 and not runs[False]["stopped_at_success"]
 
 
+def test_the_report_is_one_page_whose_every_image_loads_in_headless_chromium(tmp_path):
+    """vp2-eval run keeps each task's best and worst episode as GIFs beside its results file; the report inlines
+    them with the table and chart. Headless Chromium (Debian's chromium, installed by scripts/setup.sh) opens the
+    page, whose own script counts the images that loaded. (Lost by accident in 58de679, restored 2026-12-18.)"""
+    import json
+    import shutil
+
+    from vp2_eval.extremes import episodes_folder
+    from vp2_eval.report import ReportConfig, build_report
+
+    results = tmp_path / "results"
+    results.mkdir()
+    out = str(results / "random.jsonl")
+    run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=2, seeds=(1,), out=out, progress=False))
+    index = json.load(open(os.path.join(episodes_folder(out), "index.json")))
+    kept = index[PUSH_RED]
+    assert (kept["best"]["success"], -kept["best"]["best_score"]) >= (kept["worst"]["success"],
+                                                                     -kept["worst"]["best_score"])
+    page = build_report(ReportConfig(results=str(results), out=str(tmp_path / "report.html")))
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert chromium, "chromium is missing: scripts/setup.sh installs Debian's chromium package"
+    dom = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", f"file://{page}"],
+                         capture_output=True, text=True, timeout=120).stdout
+    assert "images loaded: 3 of 3" in dom  # the bar chart and the two GIFs
+
+
 # results/oracle.jsonl (the earlier sampler, first noise step at (1-β)·σ): instance 0 solved with seed 4 (best
 # 0.047 m), not 1-3; under VP²'s sampler seed 1 of instances 0-4 solved none (README), so the test keeps the earlier one
 ORACLE_INSTANCE, ORACLE_SEED, ORACLE_FIRST_NOISE_SCALE = 0, 4, 0.5
