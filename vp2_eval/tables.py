@@ -139,9 +139,8 @@ def build_table(config: TableConfig) -> dict:
     if any(i < 0 for i in config.instances):
         raise ValueError(f"instances: indices must be >= 0, got {list(config.instances)}")
     runs: dict[str, dict[str, TaskStats]] = {}
-    arithmetic: dict[str, dict[str, int]] = {}
-    seconds: dict[str, dict] = {}
-    processors: dict[str, dict[str, int]] = {}
+    # what the records say besides success: the arithmetic and processors they ran on, and their clocks
+    about: dict[str, dict] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
@@ -151,9 +150,9 @@ def build_table(config: TableConfig) -> dict:
         if name in runs:
             name = os.path.splitext(os.path.basename(path))[0]
         runs[name] = task_stats(records)
-        arithmetic[name] = episodes_by(records, "precision")
-        seconds[name] = median_seconds(records)
-        processors[name] = episodes_by(records, "cpu", unnamed="unnamed")
+        about[name] = {"precision_episodes": episodes_by(records, "precision"),
+                       "cpu_episodes": episodes_by(records, "cpu", unnamed="unnamed"),
+                       "median_seconds": median_seconds(records)}
     oracle = None
     if config.normalize_by:
         if not os.path.exists(config.normalize_by):
@@ -174,10 +173,7 @@ def build_table(config: TableConfig) -> dict:
                       for t, s in stats.items()},
             "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
-            "precision_episodes": arithmetic[name],
-            "median_seconds": seconds[name],
-            "cpu_episodes": processors[name],
-        }
+        } | about[name]
     return table
 
 
