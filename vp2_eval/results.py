@@ -78,7 +78,8 @@ def append_record(path: str, record: dict) -> None:
 
 @functools.cache
 def cpu_model() -> str:
-    """The processor's model name, for each record (read once per process): timings, and whether bf16 is native, depend on it."""
+    """The processor's model name, for each record (read once per process): timings, and whether bf16 is native,
+    depend on it."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:

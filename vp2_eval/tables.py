@@ -211,12 +211,17 @@ def timing_lines(table: dict) -> list[str]:
             cells.append("-" if t is None else f"{t['episode']:.1f} / "
                          + ("-" if t["planning_call"] is None else f"{t['planning_call']:.1f}"))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    pooled = {name: table["models"][name]["cpu_episodes"] for name in models
-              if len(table["models"][name]["cpu_episodes"]) > 1}
-    if pooled:
-        lines += ["", "clocks pooled over processors (episodes): " + "; ".join(
-            f"{name} " + ", ".join(f"{cpu} {n}" for cpu, n in counts.items()) for name, counts in pooled.items())]
-    return lines
+    pooled = counts_line("clocks pooled over processors", {name: table["models"][name] for name in models},
+                         "cpu_episodes")
+    return lines + (["", pooled] if pooled else [])
+
+
+def counts_line(label: str, models: dict[str, dict], key: str) -> str:
+    """``label (episodes): model a 3, b 1; ...`` over the models whose records give ``key`` more than one value."""
+    mixed = {name: m[key] for name, m in models.items() if len(m[key]) > 1}
+    return f"{label} (episodes): " + "; ".join(
+        f"{name} " + ", ".join(f"{value} {n}" for value, n in counts.items()) for name, counts in mixed.items()
+    ) if mixed else ""
 
 
 def table_notes(table: dict) -> list[str]:
@@ -226,10 +231,8 @@ def table_notes(table: dict) -> list[str]:
     lines.append("success % per task: mean ± standard error over seeds; episodes: "
                  + ", ".join(f"{name} {n}" for name, n in episodes.items())
                  + ("" if table["instances"] == "all" else f"; instances {table['instances']} only"))
-    mixed = {name: m["precision_episodes"] for name, m in table["models"].items() if len(m["precision_episodes"]) > 1}
-    if mixed:
-        lines.append("planned in mixed arithmetic (episodes): " + "; ".join(
-            f"{name} " + ", ".join(f"{p} {n}" for p, n in counts.items()) for name, counts in mixed.items()))
+    if mixed := counts_line("planned in mixed arithmetic", table["models"], "precision_episodes"):
+        lines.append(mixed)
     if table["not_normalized"]:
         lines.append("normalized aggregate over the tasks the oracle solves; left out (oracle 0 %): "
                      + ", ".join(map(short_task, table["not_normalized"])))
