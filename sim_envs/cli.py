@@ -11,6 +11,8 @@ from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
+TEMPORARY_PREFIX = ".tmp-"  # write_atomically's temporary files; .gitignore names the same prefix
+
 
 @dataclass
 class GalleryConfig:
@@ -32,9 +34,11 @@ def _smooth_random_actions(rng: np.random.Generator, steps: int, dim: int) -> np
 
 def write_atomically(path: str, write) -> None:
     """Write through a temporary file beside ``path``, then rename: a reader never sees a half-written file.
-    The file gets the permissions a plain ``open`` would give it (mkstemp's are owner-only)."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=os.path.splitext(path)[1])
+    The file gets the permissions a plain ``open`` would give it (mkstemp's are owner-only). The temporary file is
+    hidden and named after ``path`` (``.tmp-<name>-…``, ignored by git), so one a kill leaves behind is neither
+    mistaken for a result nor committed with one."""
+    directory, name = os.path.split(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f"{TEMPORARY_PREFIX}{name}-", suffix=os.path.splitext(path)[1])
     os.close(fd)
     try:
         write(tmp)

@@ -116,15 +116,24 @@ def test_files_written_atomically_get_the_permissions_of_a_plain_open(tmp_path):
     """Results, tables and task files are shared between users of a cluster: not owner-only like mkstemp's."""
     import os
 
-    from sim_envs.cli import write_atomically
+    from sim_envs.cli import TEMPORARY_PREFIX, write_atomically
 
     path = tmp_path / "table.md"
-    write_atomically(str(path), lambda tmp: open(tmp, "w").write("| a |\n"))
+    temporary = []
+
+    def write(tmp):
+        temporary.append(os.path.basename(tmp))
+        open(tmp, "w").write("| a |\n")
+    write_atomically(str(path), write)
     umask = os.umask(0)
     os.umask(umask)
     assert path.read_text() == "| a |\n"
     assert (path.stat().st_mode & 0o777) == 0o666 & ~umask
     assert os.listdir(tmp_path) == ["table.md"]  # no temporary file left beside it
+    # one a kill leaves behind is hidden, says what it was for, and git ignores it (never committed with results)
+    assert temporary[0].startswith(TEMPORARY_PREFIX + "table.md-")
+    gitignore = open(os.path.join(os.path.dirname(os.path.dirname(__file__)), ".gitignore")).read().split()
+    assert TEMPORARY_PREFIX + "*" in gitignore
 
 
 def test_console_scripts_stop_quietly_when_their_reader_goes_away():

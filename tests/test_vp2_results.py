@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
+from vp2_eval.results import PROTOCOL_VERSION, ResultsError, append_record, read_records, repair_tail
 from vp2_eval.tables import TableConfig, build_table, write_table
 
 
@@ -101,12 +101,26 @@ def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp
         read_records(write_jsonl(tmp_path / "unnamed.jsonl", [unnamed]))
 
 
-def test_a_line_cut_short_by_a_kill_is_dropped_and_truncated(tmp_path):
+def test_a_line_cut_short_by_a_kill_is_skipped_by_readers_and_cut_away_only_before_an_append(tmp_path):
     path = write_jsonl(tmp_path / "r.jsonl", [record("m", "vp2/A-v0", 0, 1, True)])
     with open(path, "a") as f:
         f.write('{"protocol_version": 1, "task": "vp2/A')
+    before = open(path).read()
     assert len(read_records(path)) == 1
-    assert open(path).read().endswith("}\n")
+    build_table(TableConfig(results=(path,)))
+    assert open(path).read() == before  # a table beside a live run must not touch the file the run appends to
+    repair_tail(path)
+    append_record(path, record("m", "vp2/A-v0", 0, 2, False))
+    assert [r["seed"] for r in read_records(path)] == [1, 2]
+
+
+def test_appending_after_a_whole_last_record_without_its_newline_keeps_both(tmp_path):
+    path = str(tmp_path / "r.jsonl")
+    with open(path, "w") as f:
+        f.write(json.dumps(record("m", "vp2/A-v0", 0, 1, True)))  # hand-edited: no newline at the end
+    repair_tail(path)
+    append_record(path, record("m", "vp2/A-v0", 0, 2, False))
+    assert [r["seed"] for r in read_records(path)] == [1, 2]
 
 
 def test_a_table_over_episodes_planned_in_bf16_and_fp32_says_how_many_of_each(tmp_path):

@@ -32,24 +32,22 @@ def file_hash(path: str) -> str:
 
 
 def read_records(path: str) -> list[dict]:
-    """Every complete record of a results file. A last line cut short by a kill is dropped (and truncated away, so
-    the next append starts on a clean line); anything else unreadable is an error naming the line."""
+    """Every complete record of a results file. A last line cut short by a kill is skipped, and the file left as it
+    is: a reader (a table, a report) may run while a run appends, so only the writer repairs (``repair_tail``);
+    anything else unreadable is an error naming the line."""
     if not os.path.exists(path):
         return []
     with open(path, "rb") as f:
         data = f.read()
     lines = data.split(b"\n")
-    records, good_bytes = [], 0
+    records = []
     for number, line in enumerate(lines, start=1):
         if not line.strip():
-            good_bytes += len(line) + 1
             continue
         try:
             record = json.loads(line)
         except json.JSONDecodeError:
             if number == len(lines):  # the unterminated last line of an interrupted append
-                with open(path, "r+b") as f:
-                    f.truncate(good_bytes)
                 break
             raise ResultsError(f"{path}: line {number} is not a JSON record") from None
         missing = [key for key in RECORD_KEYS if key not in record]
@@ -63,8 +61,28 @@ def read_records(path: str) -> list[dict]:
             raise ResultsError(f"{path}: line {number} is from protocol version {record['protocol_version']}; this "
                                f"package runs version {PROTOCOL_VERSION}")
         records.append(record)
-        good_bytes += len(line) + 1
     return records
+
+
+def repair_tail(path: str) -> None:
+    """Before appending: a last line without its newline would glue the next record onto it. An unterminated
+    fragment (a kill mid-append) is cut away; a whole record that only lacks the newline (a hand-edited file) keeps
+    it and gets one."""
+    if not os.path.exists(path):
+        return
+    with open(path, "rb") as f:
+        data = f.read()
+    if not data or data.endswith(b"\n"):
+        return
+    start = data.rfind(b"\n") + 1
+    try:
+        json.loads(data[start:])
+    except json.JSONDecodeError:
+        with open(path, "r+b") as f:
+            f.truncate(start)
+    else:
+        with open(path, "ab") as f:
+            f.write(b"\n")
 
 
 def append_record(path: str, record: dict) -> None:

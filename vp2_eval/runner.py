@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key, file_hash,
-                              read_records, stable_hash)
+                              read_records, repair_tail, stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
 
 BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "action-agnostic", "optical-flow")
@@ -332,6 +332,7 @@ def run(config: RunConfig) -> list[dict]:
     from sim_envs import parallel
 
     tasks = validate(config)
+    repair_tail(config.out)
     existing = read_records(config.out)
     done = {episode_key(r): r for r in existing}
     plan_of_task = {}
