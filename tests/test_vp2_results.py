@@ -168,3 +168,36 @@ def test_the_table_gives_median_seconds_per_episode_and_planning_call_from_the_r
     planned[0]["cpu"] = "AMD EPYC"
     text, _ = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", planned),), out=str(tmp_path / "t")))
     assert text.splitlines()[-1] == "clocks pooled over processors (episodes): m AMD EPYC 1, unnamed 2"
+
+
+def test_by_instance_counts_each_instance_and_pairs_the_first_two_files_episode_by_episode(tmp_path):
+    a, b = "vp2/RoboDesk-PushBlue-v1", "vp2/RobosuitePush-v1"
+    # instance 0: m solves A seeds 1, 2 and B seed 1; n solves A seed 1 -> only m 2, only n 0
+    # instance 1: m solves nothing; n solves B seed 2 -> only m 0, only n 1
+    m = [record("m", a, 0, 1, True), record("m", a, 0, 2, True), record("m", b, 0, 1, True),
+         record("m", b, 0, 2, False), record("m", a, 1, 1, False), record("m", b, 1, 2, False)]
+    n = [record("n", a, 0, 1, True), record("n", a, 0, 2, False), record("n", b, 0, 1, False),
+         record("n", b, 0, 2, False), record("n", a, 1, 1, False), record("n", b, 1, 2, True)]
+    oracle = [record("simulator", t, i, s, True) for t in (a, b) for i in (0, 1) for s in (1, 2)]
+    text, paths = write_table(TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", m),
+                                                   write_jsonl(tmp_path / "n.jsonl", n)),
+                                          normalize_by=write_jsonl(tmp_path / "o.jsonl", oracle),
+                                          out=str(tmp_path / "t"), by_instance=True))
+    rows = open(tmp_path / "t" / "by_instance.md").read().splitlines()
+    assert paths[-1] == str(tmp_path / "t" / "by_instance.md") and rows[0] in text
+    assert rows[0] == "| instance | m | n | only m / only n | oracle |"
+    assert rows[2] == ("| 0 | 3/4 (PushBlue 2, RobosuitePush 1) | 1/4 (PushBlue 1) | 2 / 0 "
+                       "| 4/4 (PushBlue 2, RobosuitePush 2) |")
+    assert rows[3] == "| 1 | 0/2 | 1/2 (RobosuitePush 1) | 0 / 1 | 4/4 (PushBlue 2, RobosuitePush 2) |"
+    assert rows[4].startswith("| all | 3/6 (PushBlue 2, RobosuitePush 1) | 2/6 (PushBlue 1, RobosuitePush 1) | 2 / 1 |")
+    # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped)
+    assert rows[-1] == ("paired over the 6 episodes both ran (same task, instance and seed): only m 2, only n 1; "
+                        "McNemar's exact test p = 1.0000")
+
+
+def test_mcnemar_exact_p_matches_the_binomial_tail():
+    from vp2_eval.by_instance import mcnemar_exact_p
+
+    assert mcnemar_exact_p(5, 0) == 2 / 32  # all five discordant episodes on one side
+    assert mcnemar_exact_p(0, 0) == 1.0
+    assert mcnemar_exact_p(1, 9) == 2 * (1 + 10) / 1024  # C(10,0) + C(10,1) on the rarer side, both tails

@@ -29,6 +29,9 @@ class TableConfig:
     instances: tuple[int, ...] = field(default=(), metadata={
         "help": "count only these instance indices of each task, in every file and the oracle's (default: all): "
                 "runs over different instances are compared, and normalized, on the ones they share"})
+    by_instance: bool = field(default=False, metadata={
+        "help": "also write by_instance.md: episodes solved per instance and task, and the first two results files "
+                "paired episode by episode (solved by only one of them, McNemar's exact test)"})
 
 
 @dataclass
@@ -133,14 +136,14 @@ def median_seconds(records: list[dict]) -> dict[str, dict[str, float | None]]:
     return medians
 
 
-def build_table(config: TableConfig) -> dict:
+def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | None]:
+    """Each results file's chosen records under its model's name (the file's name when two files share a model or
+    one file mixes models), and the oracle's records when normalizing."""
     if not config.results:
         raise ValueError("results: give at least one results file")
     if any(i < 0 for i in config.instances):
         raise ValueError(f"instances: indices must be >= 0, got {list(config.instances)}")
-    runs: dict[str, dict[str, TaskStats]] = {}
-    # what the records say besides success: the arithmetic and processors they ran on, and their clocks
-    about: dict[str, dict] = {}
+    runs: dict[str, list[dict]] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
@@ -149,15 +152,24 @@ def build_table(config: TableConfig) -> dict:
         name = models.pop() if len(models) == 1 else os.path.splitext(os.path.basename(path))[0]
         if name in runs:
             name = os.path.splitext(os.path.basename(path))[0]
-        runs[name] = task_stats(records)
-        about[name] = {"precision_episodes": episodes_by(records, "precision"),
-                       "cpu_episodes": episodes_by(records, "cpu", unnamed="unnamed"),
-                       "median_seconds": median_seconds(records)}
+        runs[name] = records
+    if not config.normalize_by:
+        return runs, None
+    if not os.path.exists(config.normalize_by):
+        raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
+    return runs, chosen_records(config.normalize_by, config.instances)
+
+
+def build_table(config: TableConfig) -> dict:
+    records_of, oracle_records = load_runs(config)
+    runs = {name: task_stats(records) for name, records in records_of.items()}
+    # what the records say besides success: the arithmetic and processors they ran on, and their clocks
+    about = {name: {"precision_episodes": episodes_by(records, "precision"),
+                    "cpu_episodes": episodes_by(records, "cpu", unnamed="unnamed"),
+                    "median_seconds": median_seconds(records)} for name, records in records_of.items()}
     oracle = None
-    if config.normalize_by:
-        if not os.path.exists(config.normalize_by):
-            raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
-        oracle = task_stats(chosen_records(config.normalize_by, config.instances))
+    if oracle_records is not None:
+        oracle = task_stats(oracle_records)
         for name, stats in runs.items():
             check_comparable(name, stats, oracle)
     tasks = list(dict.fromkeys(t for stats in runs.values() for t in stats))
@@ -283,8 +295,11 @@ def bar_chart(table: dict, path: str) -> None:
 
 
 def write_table(config: TableConfig) -> tuple[str, list[str]]:
-    """The Markdown table (also printed by the CLI) and the files written beside it."""
+    """The Markdown table (also printed by the CLI, the per-instance table after it when asked) and the files
+    written beside it."""
     from sim_envs.cli import write_atomically
+
+    from vp2_eval.by_instance import by_instance_markdown
 
     table = build_table(config)
     folder = config.out or os.path.dirname(os.path.abspath(config.results[0]))
@@ -301,4 +316,12 @@ def write_table(config: TableConfig) -> tuple[str, list[str]]:
     write_atomically(paths[1], write_text(csv_text(table)))
     write_atomically(paths[2], write_text(json.dumps(table, indent=1) + "\n"))
     bar_chart(table, paths[3])
+    if config.by_instance:
+        runs, oracle = load_runs(config)
+        if os.path.abspath(config.normalize_by) in map(os.path.abspath, config.results):
+            oracle = None  # already a column of its own
+        per_instance = by_instance_markdown(runs, table["tasks"], oracle)
+        paths.append(os.path.join(folder, "by_instance.md"))
+        write_atomically(paths[-1], write_text(per_instance + "\n"))
+        text += "\n\n" + per_instance
     return text, paths

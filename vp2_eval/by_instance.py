@@ -1,0 +1,80 @@
+"""``vp2-eval table --by-instance``: episodes solved per instance and task, and two models paired episode by episode.
+
+A campaign runs an instance at a time; one row per instance shows whether a model's successes come from one lucky
+instance or from many. Two models that planned the same episodes (task, instance, seed) are compared fairly on the
+episodes exactly one of them solved (McNemar's exact test), which rates ± standard error over seeds cannot do.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+from vp2_eval.results import episode_key
+from vp2_eval.tables import short_task
+
+
+def task_label(task: str) -> str:
+    """``vp2/RoboDesk-PushBlue-v1`` -> ``PushBlue``: the family prefix repeats in every cell of a row."""
+    return short_task(task).split("-", 1)[-1]
+
+
+def solved_cell(records: list[dict], tasks: list[str]) -> str:
+    """``7/24 (PushBlue 3, PushGreen 4)``: solved of run, and the solved ones by task in the table's task order."""
+    if not records:
+        return "-"
+    solved = Counter(r["task"] for r in records if r["success"])
+    by_task = ", ".join(f"{task_label(t)} {solved[t]}" for t in tasks if solved[t])
+    return f"{sum(solved.values())}/{len(records)}" + (f" ({by_task})" if by_task else "")
+
+
+def paired_counts(a: list[dict], b: list[dict]) -> tuple[int, int, int]:
+    """(solved only by a, solved only by b, episodes both ran), matching episodes by task, instance and seed."""
+    b_success = {episode_key(r): bool(r["success"]) for r in b}
+    shared = [(bool(r["success"]), b_success[episode_key(r)]) for r in a if episode_key(r) in b_success]
+    return sum(x and not y for x, y in shared), sum(y and not x for x, y in shared), len(shared)
+
+
+def mcnemar_exact_p(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar test: under 'neither is better' each discordant episode is a fair coin."""
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(only_a, only_b) + 1))
+    return min(1.0, 2 * tail / 2 ** n)
+
+
+def shown_p(p: float) -> str:
+    return f"= {p:.4f}" if p >= 1e-4 else "< 0.0001"
+
+
+def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: list[dict] | None = None) -> str:
+    """One row per instance: each run's solved episodes by task; with two or more runs, the episodes only the first
+    or only the second solved; the oracle's last. A last row sums the instances, a line under it gives the test."""
+    columns = dict(runs) | ({"oracle": oracle} if oracle is not None else {})
+    names = list(runs)
+    pair = names[:2] if len(names) >= 2 else []
+    instances = sorted({int(r["instance"]) for records in columns.values() for r in records})
+    header = ["instance", *names] + ([f"only {pair[0]} / only {pair[1]}"] if pair else []) \
+        + (["oracle"] if oracle is not None else [])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+
+    def row(label: str, chosen: dict[str, list[dict]]) -> str:
+        cells = [label] + [solved_cell(chosen[n], tasks) for n in names]
+        if pair:
+            only_a, only_b, _ = paired_counts(chosen[pair[0]], chosen[pair[1]])
+            cells.append(f"{only_a} / {only_b}")
+        if oracle is not None:
+            cells.append(solved_cell(chosen["oracle"], tasks))
+        return "| " + " | ".join(cells) + " |"
+
+    for instance in instances:
+        lines.append(row(str(instance), {n: [r for r in rs if int(r["instance"]) == instance]
+                                         for n, rs in columns.items()}))
+    lines.append(row("all", columns))
+    lines += ["", "solved/episodes run per instance, and the solved ones by task"]
+    if pair:
+        only_a, only_b, shared = paired_counts(runs[pair[0]], runs[pair[1]])
+        p = shown_p(mcnemar_exact_p(only_a, only_b))
+        lines.append(f"paired over the {shared} episodes both ran (same task, instance and seed): only {pair[0]} "
+                     f"{only_a}, only {pair[1]} {only_b}; McNemar's exact test p {p}")
+    return "\n".join(lines)
