@@ -5,7 +5,7 @@ import argparse
 import sys
 
 import sim_envs  # noqa: F401  (GL backend before mujoco)
-from sim_envs.cli import add_config_arguments, config_from_arguments, quiet_on_closed_pipe
+from sim_envs.cli import add_config_arguments, config_from_arguments, console_script
 
 from data_gen.collect import CollectConfig, CollectError, collect
 from data_gen.dataset import DatasetError
@@ -13,7 +13,7 @@ from data_gen.inspection import InfoConfig, PreviewConfig, info, preview
 from data_gen.task_sets import TasksConfig, TaskSetError, build_tasks
 
 
-@quiet_on_closed_pipe
+@console_script
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="data-gen", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)

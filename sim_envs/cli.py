@@ -4,8 +4,10 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import signal
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import MISSING, dataclass, field, fields
 
@@ -137,22 +139,32 @@ def config_from_arguments(config_type, args: argparse.Namespace):
     return config_type(**values)
 
 
-def quiet_on_closed_pipe(main):
+def console_script(main):
     """A console script's ``main`` that stops quietly when its reader goes away (``data-gen info FILE | head``), where
-    Python would end in a BrokenPipeError traceback; the exit status is the shell's for SIGPIPE, 141."""
+    Python would end in a BrokenPipeError traceback (exit status 141, the shell's for SIGPIPE), and that takes SIGTERM
+    (``kill``, a cluster job's time limit) as Ctrl-C: its KeyboardInterrupt handler keeps what is finished and
+    temporary files are removed, where the default would die mid-write."""
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
 
     @functools.wraps(main)
     def wrapped(argv: list[str] | None = None) -> int:
+        in_main_thread = threading.current_thread() is threading.main_thread()  # signal handlers live there only
+        previous = signal.signal(signal.SIGTERM, interrupt) if in_main_thread else None
         try:
             return main(argv)
         except BrokenPipeError:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the exit's own flush must not fail too
             return 141
+        finally:
+            if in_main_thread:
+                signal.signal(signal.SIGTERM, previous)
 
     return wrapped
 
 
-@quiet_on_closed_pipe
+@console_script
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sim-envs", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)

@@ -32,7 +32,7 @@ import time
 from sim_envs.parallel import imap_unordered
 
 def work(item):
-    print(os.getpid(), flush=True)
+    os.write(1, f"{os.getpid()}\\n".encode())  # one write: print's two can interleave with the other worker's
     time.sleep(600)
 
 if __name__ == "__main__":

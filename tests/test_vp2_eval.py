@@ -124,6 +124,25 @@ def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothi
         assert r["best_score"] == by_key[key(r)]["best_score"] and r["success"] == by_key[key(r)]["success"]
 
 
+def test_a_run_stopped_by_sigterm_says_so_and_leaves_only_whole_records(tmp_path):
+    """What a cluster's time limit sends: the run stops as on Ctrl-C, not mid-write."""
+    out = tmp_path / "stopped.jsonl"
+    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",
+               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "2", "--seeds", "1", "2",
+               "--no-progress", "--gif", str(tmp_path / "gifs"), "--out", str(out)]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and (not out.exists() or not out.read_text().count("\n")):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert "interrupted; finished episodes are kept, rerun the same command" in stderr
+    assert out.read_text().endswith("\n") and 1 <= len(read_records(str(out))) < 4
+    left = [name for _, _, names in os.walk(tmp_path) for name in names if name.startswith(".tmp-")]
+    assert not left
+
+
 def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(os.path.join(ROOT, "examples"))
     written = run(RunConfig(model="copy_last_frame:CopyLastFrame", suite=(PUSH_RED,), first_instances=1, seeds=(1,),

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 import sim_envs  # noqa: F401  (GL backend before mujoco)
-from sim_envs.cli import add_config_arguments, config_from_arguments, quiet_on_closed_pipe
+from sim_envs.cli import add_config_arguments, config_from_arguments, console_script
 
 from data_gen.task_sets import TaskSetError
 from vp2_eval.results import ResultsError
@@ -14,7 +14,7 @@ from vp2_eval.runner import RunConfig, run
 from vp2_eval.tables import TableConfig, write_table
 
 
-@quiet_on_closed_pipe
+@console_script
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vp2-eval", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
