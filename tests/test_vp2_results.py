@@ -201,3 +201,65 @@ def test_mcnemar_exact_p_matches_the_binomial_tail():
     assert mcnemar_exact_p(5, 0) == 2 / 32  # all five discordant episodes on one side
     assert mcnemar_exact_p(0, 0) == 1.0
     assert mcnemar_exact_p(1, 9) == 2 * (1 + 10) / 1024  # C(10,0) + C(10,1) on the rarer side, both tails
+
+
+def test_the_aggregate_interval_resamples_instances_and_leaves_out_a_task_the_oracle_misses_in_a_draw():
+    import numpy as np
+
+    from vp2_eval.aggregate_interval import IntervalConfig, aggregate_draws, aggregate_interval
+
+    a, b = "vp2/A-v0", "vp2/B-v0"
+    # one task: the oracle solves both instances, the model instance 0 only; a draw of two instances gives 100 % ({0, 0},
+    # probability 1/4), 50 % (one of each, 1/2) or 0 % ({1, 1}, 1/4), so the central 95 % spans 0 to 100
+    model = [record("m", a, 0, 1, True), record("m", a, 1, 1, False)]
+    oracle = [record("simulator", a, i, 1, True) for i in (0, 1)]
+    draws = aggregate_draws(model, oracle, IntervalConfig())
+    assert set(np.round(draws, 6)) == {0.0, 50.0, 100.0}
+    assert np.mean(draws == 50.0) == pytest.approx(0.5, abs=0.05)
+    assert aggregate_interval(model, oracle) == (0.0, 100.0)
+    # a second task the oracle solves on instance 1 only and the model on instance 0 only: a draw of {0, 0} has no
+    # oracle success on it and counts task A alone (model = oracle there: 100); {1, 1} gives mean(100, 0) = 50; one of
+    # each gives B's ratio (1/2) / (1/2) = 1, so 100
+    model = [record("m", a, i, 1, True) for i in (0, 1)] + [record("m", b, 0, 1, True), record("m", b, 1, 1, False)]
+    oracle = [record("simulator", a, i, 1, True) for i in (0, 1)] + [record("simulator", b, 0, 1, False),
+                                                                     record("simulator", b, 1, 1, True)]
+    draws = aggregate_draws(model, oracle, IntervalConfig())
+    assert set(np.round(draws, 6)) == {50.0, 100.0}
+    assert np.mean(draws == 50.0) == pytest.approx(0.25, abs=0.05)
+
+
+def test_the_table_prints_the_aggregate_interval_the_same_on_every_rebuild_and_not_when_told_not_to(tmp_path):
+    a = "vp2/A-v0"
+    model = [record("m", a, i, s, i == 0) for i in (0, 1, 2) for s in (1, 2)]
+    oracle = [record("simulator", a, i, s, i < 2) for i in (0, 1, 2) for s in (1, 2)]
+    config = TableConfig(results=(write_jsonl(tmp_path / "m.jsonl", model),),
+                         normalize_by=write_jsonl(tmp_path / "oracle.jsonl", oracle), out=str(tmp_path / "t"))
+    text, _ = write_table(config)
+    first = json.load(open(tmp_path / "t" / "eval_info.json"))["models"]["m"]["normalized_aggregate_interval"]
+    assert text.splitlines()[0].endswith("| aggregate (normalized) | 95% interval |")
+    assert text.splitlines()[2] == f"| m | 33.33 ± 0.00 | 33.33 | 50.00 | {first[0]:.2f} to {first[1]:.2f} |"
+    assert 0.0 <= first[0] < 50.0 < first[1] <= 100.0
+    assert write_table(config)[0] == text  # a fixed seed: the same files print the same interval
+    row = open(tmp_path / "t" / "table.csv").read().splitlines()[1].split(",")
+    assert [float(v) for v in row[7:9]] == pytest.approx(first, abs=1e-4)
+    text, _ = write_table(TableConfig(results=config.results, normalize_by=config.normalize_by, out=config.out,
+                                      resamples=0))
+    assert "interval" not in text and text.splitlines()[2] == "| m | 33.33 ± 0.00 | 33.33 | 50.00 |"
+    with pytest.raises(ValueError, match="resamples: must be >= 0"):
+        build_table(TableConfig(results=config.results, resamples=-1))
+
+
+def test_a_task_left_out_leaves_every_file_and_the_aggregate_and_the_table_says_so(tmp_path):
+    push, upright = "vp2/RobosuitePush-v1", "vp2/RoboDesk-UprightBlockOffTable-v1"
+    # the oracle solves the upright block once in two episodes, the model too: 100 % of the oracle there, 0 % on push
+    model = [record("m", push, 0, s, False) for s in (1, 2)] + [record("m", upright, 0, s, s == 1) for s in (1, 2)]
+    oracle = [record("simulator", t, 0, s, s == 1) for t in (push, upright) for s in (1, 2)]
+    files = dict(results=(write_jsonl(tmp_path / "m.jsonl", model),),
+                 normalize_by=write_jsonl(tmp_path / "oracle.jsonl", oracle), out=str(tmp_path / "t"))
+    assert build_table(TableConfig(**files))["models"]["m"]["normalized_aggregate"] == pytest.approx(50.0)
+    text, _ = write_table(TableConfig(**files, leave_out=("RoboDesk-UprightBlockOffTable-v1",)))
+    table = json.load(open(tmp_path / "t" / "eval_info.json"))
+    assert table["tasks"] == [push] and table["models"]["m"]["normalized_aggregate"] == 0.0
+    assert "episodes: m 2; left out: RoboDesk-UprightBlockOffTable" in text
+    with pytest.raises(ValueError, match="leave-out: unknown suite or task 'Upright'; valid suites: vp2"):
+        build_table(TableConfig(**files, leave_out=("Upright",)))

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 from vp2_eval.extremes import episodes_folder, gif_name
 from vp2_eval.results import ResultsError, read_records
-from vp2_eval.tables import TableConfig, bar_chart, build_table, short_task, table_notes
+from vp2_eval.tables import TableConfig, bar_chart, build_table, interval_text, short_task, table_notes
 
 ORACLE_FILE = "oracle.jsonl"
 
@@ -51,7 +51,9 @@ def _table_html(table: dict) -> str:
             cells.append(f"<td>{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}<br><small>{s['episodes']} episodes"
                          f"{took}</small></td>" if s else "<td>-</td>")
         aggregate = model["normalized_aggregate"]
-        extra = f"<td>{'-' if aggregate is None else f'{aggregate:.2f}'}</td>" if normalized else ""
+        interval = model["normalized_aggregate_interval"]
+        spread = "" if interval is None else f"<br><small>95%: {interval_text(interval)}</small>"
+        extra = f"<td>{'-' if aggregate is None else f'{aggregate:.2f}'}{spread}</td>" if normalized else ""
         rows.append(f"<tr><th>{html.escape(name)}</th>{''.join(cells)}<td>{model['mean_success_pct']:.2f}</td>"
                     f"{extra}</tr>")
     extra_head = "<th>aggregate (normalized)</th>" if normalized else ""

@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval
 from vp2_eval.results import ResultsError, read_records
+from vp2_eval.suites import resolve_tasks
 
 
 @dataclass(frozen=True)
@@ -29,9 +31,15 @@ class TableConfig:
     instances: tuple[int, ...] = field(default=(), metadata={
         "help": "count only these instance indices of each task, in every file and the oracle's (default: all): "
                 "runs over different instances are compared, and normalized, on the ones they share"})
+    leave_out: tuple[str, ...] = field(default=(), metadata={
+        "help": "leave these tasks (ids, or suite names) out of every file and the aggregate: a figure without a task "
+                "whose oracle rate is too small to divide by"})
     by_instance: bool = field(default=False, metadata={
         "help": "also write by_instance.md: episodes solved per instance and task, and the first two results files "
                 "paired episode by episode (solved by only one of them, McNemar's exact test)"})
+    resamples: int = field(default=2000, metadata={
+        "help": "bootstrap resamples of each task's instances for the normalized aggregate's 95%% interval "
+                "(0: no interval)"})
 
 
 @dataclass
@@ -101,14 +109,15 @@ def normalized_aggregate(stats: dict[str, TaskStats], oracle: dict[str, TaskStat
     return 100.0 * float(np.mean(ratios)) if ratios else None
 
 
-def chosen_records(path: str, instances: tuple[int, ...]) -> list[dict]:
-    """A results file's records, only those of ``instances`` when given."""
-    records = read_records(path)
+def chosen_records(path: str, instances: tuple[int, ...], left_out: frozenset[str] = frozenset()) -> list[dict]:
+    """A results file's records, only those of ``instances`` when given, none of the ``left_out`` tasks."""
+    records = [r for r in read_records(path) if r["task"] not in left_out]
     if instances:
         wanted = set(instances)
         records = [r for r in records if int(r["instance"]) in wanted]
     if not records:
-        raise ResultsError(f"{path}: no episode records" + (f" of instances {list(instances)}" if instances else ""))
+        raise ResultsError(f"{path}: no episode records" + (f" of instances {list(instances)}" if instances else "")
+                           + (" besides the tasks left out" if left_out else ""))
     return records
 
 
@@ -141,13 +150,19 @@ def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | 
     one file mixes models), and the oracle's records when normalizing."""
     if not config.results:
         raise ValueError("results: give at least one results file")
+    if config.resamples < 0:
+        raise ValueError(f"resamples: must be >= 0 (0: no interval), got {config.resamples}")
     if any(i < 0 for i in config.instances):
         raise ValueError(f"instances: indices must be >= 0, got {list(config.instances)}")
+    try:
+        left_out = frozenset(resolve_tasks(config.leave_out))
+    except ValueError as error:
+        raise ValueError(f"leave-out: {error}") from None
     runs: dict[str, list[dict]] = {}
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
-        records = chosen_records(path, config.instances)
+        records = chosen_records(path, config.instances, left_out)
         models = {r["model"] for r in records}
         name = models.pop() if len(models) == 1 else os.path.splitext(os.path.basename(path))[0]
         if name in runs:
@@ -157,7 +172,7 @@ def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | 
         return runs, None
     if not os.path.exists(config.normalize_by):
         raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
-    return runs, chosen_records(config.normalize_by, config.instances)
+    return runs, chosen_records(config.normalize_by, config.instances, left_out)
 
 
 def build_table(config: TableConfig) -> dict:
@@ -174,7 +189,8 @@ def build_table(config: TableConfig) -> dict:
             check_comparable(name, stats, oracle)
     tasks = list(dict.fromkeys(t for stats in runs.values() for t in stats))
     table = {"tasks": tasks, "models": {}, "normalized_by": config.normalize_by or None,
-             "instances": list(config.instances) or "all",
+             "interval_resamples": config.resamples if oracle else 0,
+             "instances": list(config.instances) or "all", "left_out": resolve_tasks(config.leave_out),
              # the aggregate divides by the oracle's rate: tasks it never solves or never ran cannot count, and the
              # table says so
              "not_normalized": [t for t in tasks if t in oracle and oracle[t].success_pct == 0] if oracle else [],
@@ -185,6 +201,9 @@ def build_table(config: TableConfig) -> dict:
                       for t, s in stats.items()},
             "mean_success_pct": float(np.mean([s.success_pct for s in stats.values()])),
             "normalized_aggregate": normalized_aggregate(stats, oracle) if oracle else None,
+            "normalized_aggregate_interval": aggregate_interval(
+                records_of[name], oracle_records, IntervalConfig(resamples=config.resamples))
+            if oracle and config.resamples else None,
         } | about[name]
     return table
 
@@ -192,8 +211,11 @@ def build_table(config: TableConfig) -> dict:
 def markdown(table: dict) -> str:
     tasks = table["tasks"]
     header = ["model", *map(short_task, tasks), "mean success %"]
+    intervals = bool(table["interval_resamples"])
     if table["normalized_by"]:
         header.append("aggregate (normalized)")
+    if intervals:
+        header.append("95% interval")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, model in table["models"].items():
         cells = [name]
@@ -204,8 +226,14 @@ def markdown(table: dict) -> str:
         if table["normalized_by"]:
             value = model["normalized_aggregate"]
             cells.append("-" if value is None else f"{value:.2f}")
+        if intervals:
+            cells.append(interval_text(model["normalized_aggregate_interval"]))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join([*lines, "", *table_notes(table), *timing_lines(table)])
+
+
+def interval_text(interval: list[float] | tuple[float, float] | None) -> str:
+    return "-" if interval is None else f"{interval[0]:.2f} to {interval[1]:.2f}"
 
 
 def timing_lines(table: dict) -> list[str]:
@@ -242,7 +270,11 @@ def table_notes(table: dict) -> list[str]:
     episodes = {name: sum(s["episodes"] for s in m["tasks"].values()) for name, m in table["models"].items()}
     lines.append("success % per task: mean ± standard error over seeds; episodes: "
                  + ", ".join(f"{name} {n}" for name, n in episodes.items())
-                 + ("" if table["instances"] == "all" else f"; instances {table['instances']} only"))
+                 + ("" if table["instances"] == "all" else f"; instances {table['instances']} only")
+                 + (f"; left out: {', '.join(map(short_task, table['left_out']))}" if table["left_out"] else ""))
+    if table["interval_resamples"]:
+        lines.append(f"95% interval of the aggregate: {table['interval_resamples']} bootstrap resamples of each "
+                     "task's instances, the model's and the oracle's episodes of a drawn instance together")
     if mixed := counts_line("planned in mixed arithmetic", table["models"], "precision_episodes"):
         lines.append(mixed)
     if table["not_normalized"]:
@@ -258,13 +290,15 @@ def csv_text(table: dict) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(["model", "task", "success_pct", "stderr_pct", "episodes", "seeds", "normalized_aggregate",
-                     "median_episode_seconds", "median_planning_call_seconds"])
+                     "aggregate_interval_low", "aggregate_interval_high", "median_episode_seconds", "median_planning_call_seconds"])
     for name, model in table["models"].items():
         for task, s in model["tasks"].items():
             t = model["median_seconds"].get(task, {})
+            interval = model["normalized_aggregate_interval"]
             writer.writerow([name, task, f"{s['success_pct']:.4f}", f"{s['stderr_pct']:.4f}", s["episodes"],
                              s["seeds"], "" if model["normalized_aggregate"] is None
                              else f"{model['normalized_aggregate']:.4f}",
+                             *(("", "") if interval is None else (f"{interval[0]:.4f}", f"{interval[1]:.4f}")),
                              *("" if t.get(k) is None else f"{t[k]:.3f}" for k in ("episode", "planning_call"))])
     return buffer.getvalue()
 
