@@ -206,7 +206,7 @@ def test_mcnemar_exact_p_matches_the_binomial_tail():
 def test_the_aggregate_interval_resamples_instances_and_leaves_out_a_task_the_oracle_misses_in_a_draw():
     import numpy as np
 
-    from vp2_eval.aggregate_interval import IntervalConfig, aggregate_draws, aggregate_interval
+    from vp2_eval.aggregate_interval import IntervalConfig, aggregate_draws, aggregate_interval, difference_interval
 
     a, b = "vp2/A-v0", "vp2/B-v0"
     # one task: the oracle solves both instances, the model instance 0 only; a draw of two instances gives 100 % ({0, 0},
@@ -226,6 +226,12 @@ def test_the_aggregate_interval_resamples_instances_and_leaves_out_a_task_the_or
     draws = aggregate_draws(model, oracle, IntervalConfig())
     assert set(np.round(draws, 6)) == {50.0, 100.0}
     assert np.mean(draws == 50.0) == pytest.approx(0.25, abs=0.05)
+    # the difference of two models uses the same draws: a model against itself differs by exactly 0 in every draw,
+    # against one that solves nothing by its own aggregate; models over different instances are not paired
+    assert difference_interval(model, model, oracle) == (0.0, 0.0)
+    never = [r | {"success": False} for r in model]
+    assert difference_interval(model, never, oracle) == aggregate_interval(model, oracle)
+    assert difference_interval(model, never[1:], oracle) is None
 
 
 def test_the_table_prints_the_aggregate_interval_the_same_on_every_rebuild_and_not_when_told_not_to(tmp_path):
@@ -240,6 +246,11 @@ def test_the_table_prints_the_aggregate_interval_the_same_on_every_rebuild_and_n
     assert text.splitlines()[2] == f"| m | 33.33 ± 0.00 | 33.33 | 50.00 | {first[0]:.2f} to {first[1]:.2f} |"
     assert 0.0 <= first[0] < 50.0 < first[1] <= 100.0
     assert write_table(config)[0] == text  # a fixed seed: the same files print the same interval
+    # a second model: the first two's difference, over the same resamples, under the table
+    never = [r | {"model": "n", "success": False} for r in model]
+    text, _ = write_table(TableConfig(results=(*config.results, write_jsonl(tmp_path / "n.jsonl", never)),
+                                      normalize_by=config.normalize_by, out=config.out))
+    assert f"aggregate of m minus n: 50.00, 95% interval {first[0]:.2f} to {first[1]:.2f} (the same resamples)" in text
     row = open(tmp_path / "t" / "table.csv").read().splitlines()[1].split(",")
     assert [float(v) for v in row[7:9]] == pytest.approx(first, abs=1e-4)
     text, _ = write_table(TableConfig(results=config.results, normalize_by=config.normalize_by, out=config.out,

@@ -32,9 +32,9 @@ def solved_and_run(records: list[dict]) -> dict[str, dict[int, tuple[int, int]]]
 
 
 def aggregate_draws(model_records: list[dict], oracle_records: list[dict], config: IntervalConfig) -> np.ndarray:
-    """The normalized aggregate (×100) in each resample whose mean has at least one task; tasks the oracle never
-    ran are left out, as in the table. Every model is drawn with the same generator seed, so two models' draws pick
-    the same instances and their intervals are comparable."""
+    """The normalized aggregate (×100) in each resample, NaN where the oracle solves none of any task's drawn
+    instances; tasks the oracle never ran are left out, as in the table. Every model is drawn with the same seed,
+    so two models' n-th draws pick the same instances and their difference is a paired one."""
     model, oracle = solved_and_run(model_records), solved_and_run(oracle_records)
     generator = np.random.default_rng(config.seed)
     ratio_sum = np.zeros(config.resamples)
@@ -51,16 +51,34 @@ def aggregate_draws(model_records: list[dict], oracle_records: list[dict], confi
         counted = oracle_rate > 0
         ratio_sum[counted] += model_rate[counted] / oracle_rate[counted]
         tasks_counted += counted
-    kept = tasks_counted > 0
-    return 100.0 * ratio_sum[kept] / tasks_counted[kept]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(tasks_counted > 0, 100.0 * ratio_sum / tasks_counted, np.nan)
+
+
+def central_interval(draws: np.ndarray, level: float) -> tuple[float, float] | None:
+    draws = draws[~np.isnan(draws)]
+    if draws.size == 0:
+        return None
+    tail = 100.0 * (1.0 - level) / 2.0
+    low, high = np.percentile(draws, [tail, 100.0 - tail])
+    return float(low), float(high)
 
 
 def aggregate_interval(model_records: list[dict], oracle_records: list[dict],
                        config: IntervalConfig = IntervalConfig()) -> tuple[float, float] | None:
     """The central ``level`` percentile interval of the bootstrap aggregate, or None when no draw counts a task."""
-    draws = aggregate_draws(model_records, oracle_records, config)
-    if draws.size == 0:
+    return central_interval(aggregate_draws(model_records, oracle_records, config), config.level)
+
+
+def difference_interval(a_records: list[dict], b_records: list[dict], oracle_records: list[dict],
+                        config: IntervalConfig = IntervalConfig()) -> tuple[float, float] | None:
+    """The interval of model a's aggregate minus model b's, over the same resamples: the two share the draws'
+    luck (an instance every model finds easy lifts both), so this is narrower than the two intervals side by side
+    suggest. Both must have run the same instances of the same tasks, or their draws would not line up."""
+    def instances(records: list[dict]) -> dict[str, set[int]]:
+        return {task: set(per) for task, per in solved_and_run(records).items()}
+
+    if instances(a_records) != instances(b_records):
         return None
-    tail = 100.0 * (1.0 - config.level) / 2.0
-    low, high = np.percentile(draws, [tail, 100.0 - tail])
-    return float(low), float(high)
+    return central_interval(aggregate_draws(a_records, oracle_records, config)
+                            - aggregate_draws(b_records, oracle_records, config), config.level)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval
+from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval, difference_interval
 from vp2_eval.results import ResultsError, read_records
 from vp2_eval.suites import resolve_tasks
 
@@ -205,6 +205,17 @@ def build_table(config: TableConfig) -> dict:
                 records_of[name], oracle_records, IntervalConfig(resamples=config.resamples))
             if oracle and config.resamples else None,
         } | about[name]
+    # the first two files besides the oracle's own: the pair a table is usually built to compare
+    names = [name for name, path in zip(runs, config.results)
+             if os.path.abspath(path) != os.path.abspath(config.normalize_by)]
+    if oracle and config.resamples and len(names) > 1:
+        first, second = (table["models"][n] for n in names[:2])
+        difference = (None if first["normalized_aggregate"] is None or second["normalized_aggregate"] is None
+                      else first["normalized_aggregate"] - second["normalized_aggregate"])
+        table["aggregate_difference"] = {
+            "models": names[:2], "difference": difference,
+            "interval": difference_interval(records_of[names[0]], records_of[names[1]], oracle_records,
+                                            IntervalConfig(resamples=config.resamples))}
     return table
 
 
@@ -275,6 +286,11 @@ def table_notes(table: dict) -> list[str]:
     if table["interval_resamples"]:
         lines.append(f"95% interval of the aggregate: {table['interval_resamples']} bootstrap resamples of each "
                      "task's instances, the model's and the oracle's episodes of a drawn instance together")
+        if (paired := table.get("aggregate_difference")) and paired["difference"] is not None:
+            a, b = paired["models"]
+            lines.append(f"aggregate of {a} minus {b}: {paired['difference']:.2f}, 95% interval "
+                         + (interval_text(paired["interval"]) + " (the same resamples)" if paired["interval"]
+                            else "- (they ran different instances)"))
     if mixed := counts_line("planned in mixed arithmetic", table["models"], "precision_episodes"):
         lines.append(mixed)
     if table["not_normalized"]:
