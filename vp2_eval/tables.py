@@ -175,8 +175,9 @@ def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | 
     return runs, chosen_records(config.normalize_by, config.instances, left_out)
 
 
-def build_table(config: TableConfig) -> dict:
-    records_of, oracle_records = load_runs(config)
+def build_table(config: TableConfig, loaded: tuple[dict[str, list[dict]], list[dict] | None] | None = None) -> dict:
+    """The table of ``config``'s files, or of the records ``load_runs`` already read from them."""
+    records_of, oracle_records = loaded or load_runs(config)
     runs = {name: task_stats(records) for name, records in records_of.items()}
     # what the records say besides success: the arithmetic and processors they ran on, and their clocks
     about = {name: {"precision_episodes": episodes_by(records, "precision"),
@@ -351,7 +352,8 @@ def write_table(config: TableConfig) -> tuple[str, list[str]]:
 
     from vp2_eval.by_instance import by_instance_markdown
 
-    table = build_table(config)
+    loaded = load_runs(config)
+    table = build_table(config, loaded)
     folder = config.out or os.path.dirname(os.path.abspath(config.results[0]))
     os.makedirs(folder, exist_ok=True)
     text = markdown(table)
@@ -367,7 +369,7 @@ def write_table(config: TableConfig) -> tuple[str, list[str]]:
     write_atomically(paths[2], write_text(json.dumps(table, indent=1) + "\n"))
     bar_chart(table, paths[3])
     if config.by_instance:
-        runs, oracle = load_runs(config)
+        runs, oracle = loaded
         if os.path.abspath(config.normalize_by) in map(os.path.abspath, config.results):
             oracle = None  # already a column of its own
         per_instance = by_instance_markdown(runs, table["tasks"], oracle)
