@@ -232,6 +232,8 @@ def test_the_aggregate_interval_resamples_instances_and_leaves_out_a_task_the_or
     never = [r | {"success": False} for r in model]
     assert difference_interval(model, never, oracle) == aggregate_interval(model, oracle)
     assert difference_interval(model, never[1:], oracle) is None
+    # one instance of a task: every draw repeats it, so no interval rather than a falsely certain one
+    assert aggregate_interval(model[:2] + model[3:], oracle) is None
 
 
 def test_the_table_prints_the_aggregate_interval_the_same_on_every_rebuild_and_not_when_told_not_to(tmp_path):

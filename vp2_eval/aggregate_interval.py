@@ -31,6 +31,10 @@ def solved_and_run(records: list[dict]) -> dict[str, dict[int, tuple[int, int]]]
     return {task: {i: (s, n) for i, (s, n) in per.items()} for task, per in counts.items()}
 
 
+def too_few_instances(records: list[dict]) -> bool:
+    return any(len(per) < 2 for per in solved_and_run(records).values())
+
+
 def aggregate_draws(model_records: list[dict], oracle_records: list[dict], config: IntervalConfig) -> np.ndarray:
     """The normalized aggregate (×100) in each resample, NaN where the oracle solves none of any task's drawn
     instances; tasks the oracle never ran are left out, as in the table. Every model is drawn with the same seed,
@@ -66,7 +70,10 @@ def central_interval(draws: np.ndarray, level: float) -> tuple[float, float] | N
 
 def aggregate_interval(model_records: list[dict], oracle_records: list[dict],
                        config: IntervalConfig = IntervalConfig()) -> tuple[float, float] | None:
-    """The central ``level`` percentile interval of the bootstrap aggregate, or None when no draw counts a task."""
+    """The central ``level`` percentile interval of the bootstrap aggregate; None when no draw counts a task, or when
+    a task ran a single instance: every draw would repeat it, and the interval would claim a certainty it has not."""
+    if too_few_instances(model_records):
+        return None
     return central_interval(aggregate_draws(model_records, oracle_records, config), config.level)
 
 
@@ -78,7 +85,7 @@ def difference_interval(a_records: list[dict], b_records: list[dict], oracle_rec
     def instances(records: list[dict]) -> dict[str, set[int]]:
         return {task: set(per) for task, per in solved_and_run(records).items()}
 
-    if instances(a_records) != instances(b_records):
+    if instances(a_records) != instances(b_records) or too_few_instances(a_records):
         return None
     return central_interval(aggregate_draws(a_records, oracle_records, config)
                             - aggregate_draws(b_records, oracle_records, config), config.level)

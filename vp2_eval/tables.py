@@ -286,7 +286,8 @@ def table_notes(table: dict) -> list[str]:
                  + (f"; left out: {', '.join(map(short_task, table['left_out']))}" if table["left_out"] else ""))
     if table["interval_resamples"]:
         lines.append(f"95% interval of the aggregate: {table['interval_resamples']} bootstrap resamples of each "
-                     "task's instances, the model's and the oracle's episodes of a drawn instance together")
+                     "task's instances, the model's and the oracle's episodes of a drawn instance together (none "
+                     "where a task ran one instance: nothing to resample)")
         if (paired := table.get("aggregate_difference")) and paired["difference"] is not None:
             a, b = paired["models"]
             lines.append(f"aggregate of {a} minus {b}: {paired['difference']:.2f}, 95% interval "
