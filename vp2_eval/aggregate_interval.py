@@ -37,8 +37,8 @@ def too_few_instances(records: list[dict]) -> bool:
 
 def aggregate_draws(model_records: list[dict], oracle_records: list[dict], config: IntervalConfig) -> np.ndarray:
     """The normalized aggregate (×100) in each resample, NaN where no task counts (for every task the oracle solves
-    none of its drawn instances); tasks the oracle never ran are left out, as in the table. Every model is drawn with the same seed,
-    so two models' n-th draws pick the same instances and their difference is a paired one."""
+    none of its drawn instances); tasks the oracle never ran are left out, as in the table. Every model is drawn
+    with the same seed, so two models' n-th draws pick the same instances and their difference is a paired one."""
     model, oracle = solved_and_run(model_records), solved_and_run(oracle_records)
     generator = np.random.default_rng(config.seed)
     ratio_sum = np.zeros(config.resamples)

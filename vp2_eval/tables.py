@@ -308,11 +308,12 @@ def csv_text(table: dict) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer)
     writer.writerow(["model", "task", "success_pct", "stderr_pct", "episodes", "seeds", "normalized_aggregate",
-                     "aggregate_interval_low", "aggregate_interval_high", "median_episode_seconds", "median_planning_call_seconds"])
+                     "aggregate_interval_low", "aggregate_interval_high", "median_episode_seconds",
+                     "median_planning_call_seconds"])
     for name, model in table["models"].items():
+        interval = model["normalized_aggregate_interval"]
         for task, s in model["tasks"].items():
             t = model["median_seconds"].get(task, {})
-            interval = model["normalized_aggregate_interval"]
             writer.writerow([name, task, f"{s['success_pct']:.4f}", f"{s['stderr_pct']:.4f}", s["episodes"],
                              s["seeds"], "" if model["normalized_aggregate"] is None
                              else f"{model['normalized_aggregate']:.4f}",
