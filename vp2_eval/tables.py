@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval, difference_interval
+from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval, difference_interval, too_few_instances
 from vp2_eval.results import ResultsError, read_records
 from vp2_eval.suites import resolve_tasks
 
@@ -216,7 +216,9 @@ def build_table(config: TableConfig, loaded: tuple[dict[str, list[dict]], list[d
         table["aggregate_difference"] = {
             "models": names[:2], "difference": difference,
             "interval": difference_interval(records_of[names[0]], records_of[names[1]], oracle_records,
-                                            IntervalConfig(resamples=config.resamples))}
+                                            IntervalConfig(resamples=config.resamples)),
+            "no_interval_because": "a task ran one instance" if too_few_instances(records_of[names[0]])
+            else "they ran different instances"}
     return table
 
 
@@ -292,7 +294,7 @@ def table_notes(table: dict) -> list[str]:
             a, b = paired["models"]
             lines.append(f"aggregate of {a} minus {b}: {paired['difference']:.2f}, 95% interval "
                          + (interval_text(paired["interval"]) + " (the same resamples)" if paired["interval"]
-                            else "- (they ran different instances)"))
+                            else f"- ({paired['no_interval_because']})"))
     if mixed := counts_line("planned in mixed arithmetic", table["models"], "precision_episodes"):
         lines.append(mixed)
     if table["not_normalized"]:
