@@ -1,0 +1,115 @@
+"""The README's published results: each `vp2-eval table` command its results section gives rebuilds the committed
+tables from the committed records byte for byte, and the README's own tables carry the same numbers. These are the
+first promises a reader checks, and the README's tables are typed by hand."""
+import json
+import os
+import re
+import shlex
+
+import pytest
+
+from vp2_eval.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REBUILT_FILES = ("table.md", "table.csv", "eval_info.json", "by_instance.md")
+# the README's names for the table's models and tasks
+MODELS = {"random": "random", "simulator oracle": "simulator", "action-agnostic twin": "action-agnostic",
+          "AdaWorld": "adaworld"}
+TASKS = {"Robosuite push": "vp2/RobosuitePush-v1", "Open slide": "vp2/RoboDesk-OpenSlide-v1",
+         "Blue button": "vp2/RoboDesk-PushBlue-v1", "Green button": "vp2/RoboDesk-PushGreen-v1",
+         "Red button": "vp2/RoboDesk-PushRed-v1", "Upright block": "vp2/RoboDesk-UprightBlockOffTable-v1"}
+# each results table of the README, in order: the folder its columns come from, and where its last column's does
+README_TABLES = ({"out": "results/vp2_sampler", "without the upright block": "results/vp2_sampler/five_tasks"},
+                 {"out": "results"})
+
+
+def results_section() -> str:
+    text = open(os.path.join(ROOT, "README.md")).read()
+    start = text.index("## Results so far")
+    return text[start:text.index("\n## ", start + 1)]
+
+
+def expand_braces(word: str) -> list[str]:
+    match = re.search(r"\{([^{}]*,[^{}]*)\}", word)
+    if not match:
+        return [word]
+    return [expanded for choice in match.group(1).split(",")
+            for expanded in expand_braces(word[:match.start()] + choice + word[match.end():])]
+
+
+def table_commands(section: str) -> list[list[str]]:
+    """Every `vp2-eval table` command of the section: in code blocks (lines joined, comments cut) or inline."""
+    joined = re.sub(r"\\\n\s*", " ", section)
+    blocks = re.findall(r"```bash\n(.*?)```", joined, re.DOTALL)
+    lines = [line.split("  #")[0] for block in blocks for line in block.splitlines()]
+    prose = re.sub(r"```bash\n.*?```", "", joined, flags=re.DOTALL)
+    inline = [" ".join(code.split()) for code in re.findall(r"`([^`]*vp2-eval table\s[^`]+)`", prose)]
+    commands = [line for line in lines + inline if re.search(r"vp2-eval table\s", line)]
+    return [[word for token in shlex.split(command.split("vp2-eval table", 1)[1]) for word in expand_braces(token)]
+            for command in commands]
+
+
+def test_every_table_command_of_the_readme_rebuilds_the_committed_tables(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    commands = table_commands(results_section())
+    outs = [command[command.index("--out") + 1] for command in commands]
+    assert {"results/vp2_sampler", "results/vp2_sampler/five_tasks", "results", "results/main_job"} <= set(outs)
+    for number, (command, out) in enumerate(zip(commands, outs)):
+        rebuilt = tmp_path / str(number)
+        command[command.index("--out") + 1] = str(rebuilt)
+        assert main(["table", *command]) == 0, command
+        for name in REBUILT_FILES:
+            if os.path.exists(os.path.join(out, name)):
+                assert (rebuilt / name).read_text() == open(os.path.join(out, name)).read(), \
+                    f"{out}/{name} is not what the README's command builds from the records: rebuild and commit it"
+
+
+def markdown_tables(section: str) -> list[list[dict]]:
+    tables, rows = [], None
+    for line in section.splitlines() + [""]:
+        if line.startswith("|") and rows is None:
+            header, rows = [cell.strip() for cell in line.strip("|").split("|")], []
+        elif line.startswith("|---"):
+            continue
+        elif line.startswith("|"):
+            rows.append(dict(zip(header, (cell.strip() for cell in line.strip("|").split("|")))))
+        elif rows is not None:
+            tables.append(rows)
+            rows = None
+    return tables
+
+
+def cell(table: dict, model: str, column: str) -> str:
+    entry = table["models"][model]
+    if column == "aggregate":
+        interval = entry.get("normalized_aggregate_interval")
+        value = f"{entry['normalized_aggregate']:.2f}"
+        return value if model == "simulator" or not interval else f"{value} ({interval[0]:.2f}-{interval[1]:.2f})"
+    task = entry["tasks"].get(TASKS[column])
+    return f"{task['success_pct']:.2f} ± {task['stderr_pct']:.2f}" if task else "-"
+
+
+def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
+    section_tables = [rows for rows in markdown_tables(results_section()) if "Robosuite push" in rows[0]]
+    assert len(section_tables) == len(README_TABLES)
+    for rows, sources in zip(section_tables, README_TABLES):
+        tables = {column: json.load(open(os.path.join(ROOT, folder, "eval_info.json")))
+                  for column, folder in sources.items()}
+        checked = 0
+        for row in rows:
+            label = row["model"].split(" (")[0]
+            if label not in MODELS:
+                assert label.startswith("paper:"), f"README results row {label!r}: not a model of ours or the paper's"
+                continue
+            model, table = MODELS[label], tables["out"]
+            instances = re.search(r"\(instances (\d+)-(\d+)", row["model"]).groups()
+            assert [int(i) for i in instances] == [min(table["instances"]), max(table["instances"])], row["model"]
+            for column, value in row.items():
+                if column in TASKS:
+                    assert value == cell(table, model, column), f"README {label} {column}: {value}"
+                elif column.startswith("aggregate"):
+                    assert value.replace("**", "") == cell(table, model, "aggregate"), f"README {label} {column}"
+                elif column in tables:
+                    assert value == cell(tables[column], model, "aggregate"), f"README {label} {column}: {value}"
+            checked += 1
+        assert checked == len(MODELS)
