@@ -272,10 +272,11 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         "steps_played": result.steps_played,
         "stopped_at_success": bool(result.success and result.steps_played < EPISODE_STEPS
                                    and result.unstable_step is None),
-        "planning_seconds": round(float(np.sum(result.planning_seconds)), 3),
-        "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 3)
+        # to the microsecond: a light user model's planning call can take well under a millisecond
+        "planning_seconds": round(float(np.sum(result.planning_seconds)), 6),
+        "planning_call_seconds": round(float(np.mean(result.planning_seconds)), 6)
         if result.planning_seconds else 0.0,
-        "model_seconds": round(task_model.timed.seconds, 3) if task_model.model is not None else 0.0,
+        "model_seconds": round(task_model.timed.seconds, 6) if task_model.model is not None else 0.0,
         "model": config.model, "checkpoint_hash": task_model.checkpoint_hash,
         "precision": getattr(task_model.model, "precision", ""),  # a learned model's arithmetic, fp32 or bf16
         "torch_threads": getattr(task_model.model, "threads", 0),  # ... and its torch threads (0: no torch model)
