@@ -253,6 +253,8 @@ def test_the_table_prints_the_aggregate_interval_the_same_on_every_rebuild_and_n
     text, _ = write_table(TableConfig(results=(*config.results, write_jsonl(tmp_path / "n.jsonl", never)),
                                       normalize_by=config.normalize_by, out=config.out))
     assert f"aggregate of m minus n: 50.00, 95% interval {first[0]:.2f} to {first[1]:.2f} (the same resamples)" in text
+    paired = json.load(open(tmp_path / "t" / "eval_info.json"))["aggregate_difference"]
+    assert paired["interval"] == pytest.approx(first) and paired["no_interval_because"] is None
     row = open(tmp_path / "t" / "table.csv").read().splitlines()[1].split(",")
     assert [float(v) for v in row[7:9]] == pytest.approx(first, abs=1e-4)
     text, _ = write_table(TableConfig(results=config.results, normalize_by=config.normalize_by, out=config.out,

@@ -213,12 +213,12 @@ def build_table(config: TableConfig, loaded: tuple[dict[str, list[dict]], list[d
         first, second = (table["models"][n] for n in names[:2])
         difference = (None if first["normalized_aggregate"] is None or second["normalized_aggregate"] is None
                       else first["normalized_aggregate"] - second["normalized_aggregate"])
-        table["aggregate_difference"] = {
-            "models": names[:2], "difference": difference,
-            "interval": difference_interval(records_of[names[0]], records_of[names[1]], oracle_records,
-                                            IntervalConfig(resamples=config.resamples)),
-            "no_interval_because": "a task ran one instance" if too_few_instances(records_of[names[0]])
-            else "they ran different instances"}
+        interval = difference_interval(records_of[names[0]], records_of[names[1]], oracle_records,
+                                       IntervalConfig(resamples=config.resamples))
+        because = ("a task ran one instance" if too_few_instances(records_of[names[0]])
+                   else "they ran different instances")
+        table["aggregate_difference"] = {"models": names[:2], "difference": difference, "interval": interval,
+                                         "no_interval_because": None if interval else because}
     return table
 
 
