@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from vp2_eval.results import PROTOCOL_VERSION, ResultsError, append_record, read_records, repair_tail
+from vp2_eval.results import PROTOCOL_VERSION, ResultsError, append_record, cpu_from_cpuinfo, read_records, repair_tail
 from vp2_eval.tables import TableConfig, build_table, write_table
 
 
@@ -278,3 +278,12 @@ def test_a_task_left_out_leaves_every_file_and_the_aggregate_and_the_table_says_
     assert "episodes: m 2; left out: RoboDesk-UprightBlockOffTable" in text
     with pytest.raises(ValueError, match="leave-out: unknown suite or task 'Upright'; valid suites: vp2"):
         build_table(TableConfig(**files, leave_out=("Upright",)))
+
+
+def test_records_tell_apart_processors_that_share_a_model_name():
+    zen3 = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n\n" \
+           "processor\t: 1\ncpu family\t: 26\nmodel\t\t: 2\nmodel name\t: other\n"
+    zen5 = zen3.replace("25", "26", 1).replace("model\t\t: 1", "model\t\t: 2", 1)
+    assert cpu_from_cpuinfo(zen3) == "AMD EPYC (family 25, model 1)"
+    assert cpu_from_cpuinfo(zen5) == "AMD EPYC (family 26, model 2)"
+    assert cpu_from_cpuinfo("processor\t: 0\nmodel name\t: ARMv8 Processor\n") == "ARMv8 Processor"

@@ -96,16 +96,28 @@ def append_record(path: str, record: dict) -> None:
 
 @functools.cache
 def cpu_model() -> str:
-    """The processor's model name, for each record (read once per process): timings, and whether bf16 is native,
-    depend on it."""
+    """The processor for each record (read once per process): timings, and whether bf16 is native, depend on it."""
     try:
         with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+            named = cpu_from_cpuinfo(f.read())
     except OSError:
-        pass
-    return platform.processor() or platform.machine()
+        named = ""
+    return named or platform.processor() or platform.machine()
+
+
+def cpu_from_cpuinfo(text: str) -> str:
+    """The first processor's model name, with its family and model numbers where ``/proc/cpuinfo`` gives them: a
+    cloud's name can be just "AMD EPYC" for two generations of different speed (families 25 and 26)."""
+    fields: dict[str, str] = {}
+    for line in text.splitlines():
+        if not line.strip():
+            break  # the first processor's block ends here
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip(), value.strip())
+    name = fields.get("model name", "")
+    if name and fields.get("cpu family") and fields.get("model"):
+        return f"{name} (family {fields['cpu family']}, model {fields['model']})"
+    return name
 
 
 def episode_key(record: dict) -> tuple[str, int, int]:
