@@ -143,7 +143,9 @@ def console_script(main):
     """A console script's ``main`` that stops quietly when its reader goes away (``data-gen info FILE | head``), where
     Python would end in a BrokenPipeError traceback (exit status 141, the shell's for SIGPIPE), and that takes SIGTERM
     (``kill``, a cluster job's time limit) as Ctrl-C: its KeyboardInterrupt handler keeps what is finished and
-    temporary files are removed, where the default would die mid-write."""
+    temporary files are removed, where the default would die mid-write. A stop that handler does not catch (one landing
+    while the command still imports torch, say) ends as quietly: one line, status 130, where Python would print a
+    traceback and die of SIGINT."""
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
@@ -154,6 +156,9 @@ def console_script(main):
         previous = signal.signal(signal.SIGTERM, interrupt) if in_main_thread else None
         try:
             return main(argv)
+        except KeyboardInterrupt:
+            print(f"\n{main.__module__.split('.')[0].replace('_', '-')}: interrupted", file=sys.stderr)
+            return 130
         except BrokenPipeError:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # the exit's own flush must not fail too
             return 141

@@ -136,6 +136,26 @@ def test_files_written_atomically_get_the_permissions_of_a_plain_open(tmp_path):
     assert TEMPORARY_PREFIX + "*" in gitignore
 
 
+def test_a_console_script_stopped_before_its_own_handler_says_so_in_one_line(capsys):
+    """SIGTERM while a command still imports (before its KeyboardInterrupt handler): status 130, no traceback."""
+    import os
+    import signal
+    import time
+
+    from sim_envs.cli import console_script
+
+    @console_script
+    def main(argv=None):
+        os.kill(os.getpid(), signal.SIGTERM)  # what `kill` or a cluster's time limit sends
+        time.sleep(5)  # the handler raises at the next bytecode
+        return 0
+
+    before = signal.getsignal(signal.SIGTERM)
+    assert main() == 130
+    assert capsys.readouterr().err == f"\n{__name__.split('.')[0].replace('_', '-')}: interrupted\n"
+    assert signal.getsignal(signal.SIGTERM) == before  # the command's handler does not outlive it
+
+
 def test_console_scripts_stop_quietly_when_their_reader_goes_away():
     """`sim-envs list | head -1`, `data-gen info FILE | head`: no BrokenPipeError traceback on stderr."""
     import os

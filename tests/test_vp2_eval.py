@@ -133,7 +133,8 @@ def test_a_run_stopped_by_sigterm_says_so_and_leaves_only_whole_records(tmp_path
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and (not out.exists() or not out.read_text().count("\n")):
-        time.sleep(0.05)
+                time.sleep(0.05)
+    assert out.exists(), "no episode finished within 120 s: the stop below would land before the run started"
     process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130
