@@ -1,5 +1,7 @@
 """One training loop for every model here: AdamW with warmup + cosine decay, EMA weights, bf16 autocast where the
-hardware has it, a JSONL metrics log, a checkpoint every N steps, and ``resume`` that continues bit for bit.
+hardware has it, a JSONL metrics log, a checkpoint every N steps, and ``resume`` that continues bit for bit. SIGTERM
+(a cluster's time limit, ``kill``) stops the loop at the next step boundary with a checkpoint of that step, so a
+preempted run loses no finished step.
 
 A model is anything with ``forward(batch) -> (loss, logs)``; the data comes from ``sample_batch(rng, batch_size)``,
 driven by a numpy generator whose state is checkpointed with the rest. Under ``torchrun`` the loop is data-parallel
@@ -8,10 +10,13 @@ fresh data order, while a resume at the same count continues bit for bit.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
 import os
+import signal
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Callable
@@ -25,6 +30,27 @@ from adaworld_robot.distributed import Distributed
 
 class TrainingError(RuntimeError):
     pass
+
+
+@contextlib.contextmanager
+def sigterm_requests_a_stop():
+    """Within it, SIGTERM sets the yielded flag (``flag[0]``) instead of ending the process: the loop checks it
+    between steps, where the weights and optimizer are whole (a signal raised mid-``optimizer.step()`` could leave
+    them half-updated). Signal handlers live in the main thread only; elsewhere the flag never sets."""
+    flag = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def request(signum, frame):
+        flag[0] = True
+
+    previous = signal.signal(signal.SIGTERM, request)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
 
 
 @dataclass
@@ -98,7 +124,7 @@ class Trainer:
         self.optimizer = torch.optim.AdamW(groups, lr=config.learning_rate, weight_decay=config.weight_decay)
         self.sample_batch = sample_batch
         self.batch_per_rank = self.distributed.per_rank_batch(config.batch_size)
-        self.step = 0
+        self.step = self.saved_step = 0
         self._seed_streams(self.step)
         # DDP broadcasts rank 0's weights and averages gradients; self.model stays the bare module for saving.
         self.stepped = self.model
@@ -129,6 +155,7 @@ class Trainer:
             path = checkpoints.save(self.run_dir, self.step, self.checkpoint_config, self.ema.state_dict(),
                                     self.model.state_dict(), self._trainer_state(), protected=self.keep_steps)
         self.distributed.barrier()
+        self.saved_step = self.step
         return path
 
     def restore(self) -> None:
@@ -144,7 +171,7 @@ class Trainer:
         self.ema.load_state_dict(checkpoints.load_weights(folder, checkpoints.EMA))
         state = checkpoints.load_trainer_state(folder)
         self.optimizer.load_state_dict(state["optimizer"])
-        self.step = state["step"]
+        self.step = self.saved_step = state["step"]
         if self.distributed.enabled:  # a stream per rank, from the step on (rank 0's saved one is not enough)
             self._seed_streams(self.step)
         else:
@@ -200,41 +227,54 @@ class Trainer:
                    dynamic_ncols=True, mininterval=1.0)
         started, samples = time.perf_counter(), 0
         self.model.train()
-        while self.step < cfg.steps:
-            for group in self.optimizer.param_groups:
-                group["lr"] = learning_rate_at(self.step, cfg) * group["base_scale"]
-            batch = self._to_device(self.sample_batch(self.rng, self.batch_per_rank))
-            with torch.autocast(self.device.type, dtype=self.autocast, enabled=self.autocast is not None):
-                loss, logs = self.stepped(batch)
-            finite = bool(torch.isfinite(loss))
-            if self.distributed.enabled:  # every rank stops together
-                finite = self.distributed.mean({"finite": float(finite)})["finite"] == 1.0
-            if not finite:
-                last = checkpoints.latest(self.run_dir)
-                raise TrainingError(f"loss is {loss.item()} at step {self.step}; stopped, the last good checkpoint "
-                                    f"is {last or 'none (no checkpoint yet)'}")
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
-            self.optimizer.step()
-            self._ema_update()
-            self.step += 1
-            samples += cfg.batch_size
-            bar.update(1)
-            if self.step % cfg.log_every == 0 or self.step == cfg.steps:
-                logs = self.distributed.mean(logs)  # the losses of the whole batch, on every rank
-                rate = samples / (time.perf_counter() - started)
-                record = {"step": self.step, **logs, "grad_norm": float(grad_norm),
-                          "lr": self.optimizer.param_groups[-1]["lr"], "samples_per_s": rate}
-                history.append(record)
-                if main:
-                    with open(self._metrics_path(), "a") as f:
-                        f.write(json.dumps({k: v for k, v in record.items() if k != "samples_per_s"}) + "\n")
-                bar.set_postfix(loss=f"{logs['loss']:.4f}", samples_s=f"{rate:.0f}")
-            if self.step % cfg.checkpoint_every == 0 or self.step == cfg.steps:
-                self.save()
+        with sigterm_requests_a_stop() as stop_requested:
+            while self.step < cfg.steps:
+                if self._everyone_stops(stop_requested[0]):
+                    if self.step != self.saved_step:
+                        self.save()
+                    bar.close()
+                    raise KeyboardInterrupt  # what Ctrl-C raises: the command says how to continue with --resume
+                for group in self.optimizer.param_groups:
+                    group["lr"] = learning_rate_at(self.step, cfg) * group["base_scale"]
+                batch = self._to_device(self.sample_batch(self.rng, self.batch_per_rank))
+                with torch.autocast(self.device.type, dtype=self.autocast, enabled=self.autocast is not None):
+                    loss, logs = self.stepped(batch)
+                finite = bool(torch.isfinite(loss))
+                if self.distributed.enabled:  # every rank stops together
+                    finite = self.distributed.mean({"finite": float(finite)})["finite"] == 1.0
+                if not finite:
+                    last = checkpoints.latest(self.run_dir)
+                    raise TrainingError(f"loss is {loss.item()} at step {self.step}; stopped, the last good "
+                                        f"checkpoint is {last or 'none (no checkpoint yet)'}")
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
+                self.optimizer.step()
+                self._ema_update()
+                self.step += 1
+                samples += cfg.batch_size
+                bar.update(1)
+                if self.step % cfg.log_every == 0 or self.step == cfg.steps:
+                    logs = self.distributed.mean(logs)  # the losses of the whole batch, on every rank
+                    rate = samples / (time.perf_counter() - started)
+                    record = {"step": self.step, **logs, "grad_norm": float(grad_norm),
+                              "lr": self.optimizer.param_groups[-1]["lr"], "samples_per_s": rate}
+                    history.append(record)
+                    if main:
+                        with open(self._metrics_path(), "a") as f:
+                            f.write(json.dumps({k: v for k, v in record.items() if k != "samples_per_s"}) + "\n")
+                    bar.set_postfix(loss=f"{logs['loss']:.4f}", samples_s=f"{rate:.0f}")
+                if self.step % cfg.checkpoint_every == 0 or self.step == cfg.steps:
+                    self.save()
         bar.close()
         return history
+
+    def _everyone_stops(self, requested_here: bool) -> bool:
+        """Whether any rank was asked to stop: all ranks stop at the same step, or one would wait in a collective
+        for the others forever."""
+        if not self.distributed.enabled:
+            return requested_here
+        return self.distributed.mean({"stop": float(requested_here)})["stop"] > 0
 
 
 def train_config_record(config: TrainConfig) -> dict:

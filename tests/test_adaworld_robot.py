@@ -179,6 +179,35 @@ def test_resume_after_a_stop_reproduces_the_uninterrupted_run(video, tmp_path):
         torch.testing.assert_close(checkpoints.load_weights(split)[name], tensor, rtol=0, atol=0)
 
 
+def test_sigterm_stops_training_with_a_checkpoint_that_resumes_as_the_uninterrupted_run(video, tmp_path, monkeypatch,
+                                                                                        capsys):
+    """A cluster's time limit sends SIGTERM: the steps done since the last checkpoint are kept, not lost."""
+    import signal
+
+    from adaworld_robot import train
+
+    whole, stopped = str(tmp_path / "whole"), str(tmp_path / "stopped")
+    assert adaworld_main(["train-lam", "--data", video, "--out", whole, "--steps", "6", *LAM_ARGS]) == 0
+    ema_update = train.Trainer._ema_update
+
+    def signalled_after_step_4(self):
+        ema_update(self)
+        if self.step == 3:  # counted up right after this: SIGTERM arrives inside step 4
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(train.Trainer, "_ema_update", signalled_after_step_4)
+    assert adaworld_main(["train-lam", "--data", video, "--out", stopped, "--steps", "6", *LAM_ARGS]) == 130
+    assert "interrupted; continue with the same command and --resume" in capsys.readouterr().err
+    assert checkpoints.completed_steps(stopped) == [3, 4]  # --checkpoint-every 3, and the stop's own
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # the loop's handler does not outlive it
+    monkeypatch.setattr(train.Trainer, "_ema_update", ema_update)
+    assert adaworld_main(["train-lam", "--data", video, "--out", stopped, "--steps", "6", "--resume", *LAM_ARGS]) == 0
+    read = lambda run: [json.loads(line) for line in open(os.path.join(run, "metrics.jsonl"))]
+    assert read(whole) == read(stopped)
+    for name, tensor in checkpoints.load_weights(whole).items():
+        torch.testing.assert_close(checkpoints.load_weights(stopped)[name], tensor, rtol=0, atol=0)
+
+
 def test_an_existing_run_is_not_overwritten(video, tmp_path, capsys):
     out = str(tmp_path / "run")
     assert adaworld_main(["train-lam", "--data", video, "--out", out, "--steps", "1", *LAM_ARGS]) == 0
