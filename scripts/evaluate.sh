@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Evaluates the committed checkpoints (AdaWorld and its action-agnostic twin, checkpoints/) and the simulator oracle
-# on the vp2 suite (the full protocol adds the random floor and the optical-flow condition), then prints the success
-# table normalized by the oracle (also written as table.md/csv, eval_info.json, success.png and report.html beside
-# the results). Every run resumes: stop it at any moment and run the same command again.
+# on the vp2 suite (the full protocol adds the random floor and the optical-flow and discrete latent-action
+# conditions, the paper's other two rows), then prints the success table normalized by the oracle (also written as
+# table.md/csv, eval_info.json, success.png and report.html beside the results). Every run resumes: stop it at any
+# moment and run the same command again.
 #
 #   bash scripts/evaluate.sh            the main job's subset (SUBSET below), ~1 hour on 2 cores
 #   FULL=1 bash scripts/evaluate.sh     the full protocol: every instance, seeds 1-4 (days on 2 cores; see README)
@@ -32,7 +33,9 @@ RESULTS="$OUT/oracle.jsonl $OUT/adaworld.jsonl $OUT/action_agnostic.jsonl"
 if [ "${FULL:-0}" = 1 ]; then  # kept out of the main job, which has an hour
   $BIN/vp2-eval run --model random $COMMON --out $OUT/random.jsonl
   $BIN/vp2-eval run --model optical-flow --checkpoint checkpoints/optical_flow $LEARNED --out $OUT/optical_flow.jsonl
-  RESULTS="$RESULTS $OUT/random.jsonl $OUT/optical_flow.jsonl"
+  $BIN/vp2-eval run --model adaworld-discrete --checkpoint checkpoints/adaworld_discrete $LEARNED \
+    --out $OUT/adaworld_discrete.jsonl
+  RESULTS="$RESULTS $OUT/random.jsonl $OUT/optical_flow.jsonl $OUT/adaworld_discrete.jsonl"
 fi
 $BIN/vp2-eval table $RESULTS --normalize-by $OUT/oracle.jsonl
 $BIN/vp2-eval report $OUT --out $OUT/report.html
