@@ -113,3 +113,31 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
                     assert value == cell(tables[column], model, "aggregate"), f"README {label} {column}: {value}"
             checked += 1
         assert checked == len(MODELS)
+
+
+def solved_episodes(table: dict, model: str) -> tuple[int, int]:
+    """(solved, run) over a committed table's tasks: each task's mean over seeds of equal size, times its episodes."""
+    tasks = table["models"][model]["tasks"].values()
+    return (sum(round(t["success_pct"] * t["episodes"] / 100) for t in tasks), sum(t["episodes"] for t in tasks))
+
+
+def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committed_tables():
+    """The results prose's running counts (solved per model, AdaWorld and the twin paired by episode) change with
+    every sitting and are typed by hand, like the tables."""
+    from vp2_eval.by_instance import mcnemar_exact_p
+
+    prose = " ".join(results_section().split())
+    found = re.search(r"The oracle solves (\d+) of (\d+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
+                      r"actions (\d+); paired by episode, AdaWorld alone solves (\d+) and the twin alone (\d+) "
+                      r"\(exact McNemar p = ([\d.]+)", prose)
+    assert found, "the README's results section no longer gives its solved counts in the sentence this test reads"
+    oracle, episodes, adaworld, twin, random, only_adaworld, only_twin, p = found.groups()
+    table = json.load(open(os.path.join(ROOT, "results/vp2_sampler/eval_info.json")))
+    for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
+                                ("twin", "action-agnostic", twin), ("random", "random", random)):
+        assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {label} solves {count}"
+    by_instance = open(os.path.join(ROOT, "results/vp2_sampler/by_instance.md")).read()
+    paired = re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
+                       by_instance).groups()
+    assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
+    assert p == f"{mcnemar_exact_p(int(only_adaworld), int(only_twin)):.6f}", f"README McNemar p = {p}"
