@@ -141,3 +141,36 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
                        by_instance).groups()
     assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
     assert p == f"{mcnemar_exact_p(int(only_adaworld), int(only_twin)):.6f}", f"README McNemar p = {p}"
+
+
+# the results prose's short names for tasks, in its solved-by-task parentheses
+PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
+               "green": "vp2/RoboDesk-PushGreen-v1", "red": "vp2/RoboDesk-PushRed-v1",
+               "upright": "vp2/RoboDesk-UprightBlockOffTable-v1"}
+
+
+def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_table():
+    prose = " ".join(results_section().split())
+    solved = r"(\d+) \(([a-z\d, ]+)\)"
+    found = re.search(rf"the flow condition solves {solved}, AdaWorld {solved}, the discrete one {solved} and the twin "
+                      rf"{solved}, the oracle (\d+); normalized over the \w+ tasks the oracle solves there, ([\d.]+), "
+                      r"([\d.]+), ([\d.]+) and ([\d.]+) \(95% intervals ([\d.-]+), ([\d.-]+), ([\d.-]+) and ([\d.-]+):"
+                      r".*?flow minus AdaWorld (-?[\d.]+), (-?[\d.]+) to (-?[\d.]+)\)", prose)
+    assert found, "the README's four-conditions paragraph no longer reads the way this test parses it"
+    values = found.groups()
+    table = json.load(open(os.path.join(ROOT, "results/vp2_sampler/four_conditions/eval_info.json")))
+    models = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
+    for n, model in enumerate(models):
+        total, by_task = values[2 * n: 2 * n + 2]
+        tasks = table["models"][model]["tasks"]
+        counts = {name: round(tasks[task]["success_pct"] * tasks[task]["episodes"] / 100)
+                  for name, task in PROSE_TASKS.items()}
+        assert int(total) == solved_episodes(table, model)[0], f"README: {model} solves {total}"
+        assert by_task == ", ".join(f"{name} {c}" for name, c in counts.items() if c), f"README: {model} {by_task}"
+        entry = table["models"][model]
+        assert values[9 + n] == f"{entry['normalized_aggregate']:.2f}", f"README: {model} {values[9 + n]}"
+        assert values[13 + n] == "-".join(f"{v:.2f}" for v in entry["normalized_aggregate_interval"]), model
+    assert int(values[8]) == solved_episodes(table, "simulator")[0], f"README: the oracle solves {values[8]}"
+    difference = table["aggregate_difference"]
+    assert difference["models"] == ["optical-flow", "adaworld"]
+    assert values[17:] == tuple(f"{v:.2f}" for v in (difference["difference"], *difference["interval"]))
