@@ -140,7 +140,9 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     paired = re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
                        by_instance).groups()
     assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
-    assert p == f"{mcnemar_exact_p(int(only_adaworld), int(only_twin)):.6f}", f"README McNemar p = {p}"
+    digits = len(p.replace(".", "").lstrip("0"))  # the README gives p to its first significant figure or more
+    assert float(p) == float(f"{mcnemar_exact_p(int(only_adaworld), int(only_twin)):.{digits}g}"), \
+        f"README McNemar p = {p}"
 
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
