@@ -115,10 +115,15 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
         assert checked == len(MODELS)
 
 
+def solved_by_task(table: dict, model: str) -> dict[str, int]:
+    """Episodes solved per task of a committed table: the mean over seeds of equal size, times the episodes."""
+    return {task: round(t["success_pct"] * t["episodes"] / 100) for task, t in table["models"][model]["tasks"].items()}
+
+
 def solved_episodes(table: dict, model: str) -> tuple[int, int]:
-    """(solved, run) over a committed table's tasks: each task's mean over seeds of equal size, times its episodes."""
-    tasks = table["models"][model]["tasks"].values()
-    return (sum(round(t["success_pct"] * t["episodes"] / 100) for t in tasks), sum(t["episodes"] for t in tasks))
+    """(solved, run) over a committed table's tasks."""
+    return (sum(solved_by_task(table, model).values()),
+            sum(t["episodes"] for t in table["models"][model]["tasks"].values()))
 
 
 def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committed_tables():
@@ -164,9 +169,7 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
     models = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
     for n, model in enumerate(models):
         total, by_task = values[2 * n: 2 * n + 2]
-        tasks = table["models"][model]["tasks"]
-        counts = {name: round(tasks[task]["success_pct"] * tasks[task]["episodes"] / 100)
-                  for name, task in PROSE_TASKS.items()}
+        counts = {name: solved_by_task(table, model)[task] for name, task in PROSE_TASKS.items()}
         assert int(total) == solved_episodes(table, model)[0], f"README: {model} solves {total}"
         assert by_task == ", ".join(f"{name} {c}" for name, c in counts.items() if c), f"README: {model} {by_task}"
         entry = table["models"][model]
