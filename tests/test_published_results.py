@@ -29,6 +29,15 @@ def results_section() -> str:
     return text[start:text.index("\n## ", start + 1)]
 
 
+def results_prose() -> str:
+    """The results section on one line: its sentences break across lines anywhere."""
+    return " ".join(results_section().split())
+
+
+def committed_table(folder: str) -> dict:
+    return json.load(open(os.path.join(ROOT, folder, "eval_info.json")))
+
+
 def expand_braces(word: str) -> list[str]:
     match = re.search(r"\{([^{}]*,[^{}]*)\}", word)
     if not match:
@@ -93,8 +102,7 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
     section_tables = [rows for rows in markdown_tables(results_section()) if "Robosuite push" in rows[0]]
     assert len(section_tables) == len(README_TABLES)
     for rows, sources in zip(section_tables, README_TABLES):
-        tables = {column: json.load(open(os.path.join(ROOT, folder, "eval_info.json")))
-                  for column, folder in sources.items()}
+        tables = {column: committed_table(folder) for column, folder in sources.items()}
         checked = 0
         for row in rows:
             label = row["model"].split(" (")[0]
@@ -131,13 +139,13 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     every sitting and are typed by hand, like the tables."""
     from vp2_eval.by_instance import mcnemar_exact_p
 
-    prose = " ".join(results_section().split())
+    prose = results_prose()
     found = re.search(r"The oracle solves (\d+) of (\d+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
                       r"actions (\d+); paired by episode, AdaWorld alone solves (\d+) and the twin alone (\d+) "
                       r"\(exact McNemar p = ([\d.]+)", prose)
     assert found, "the README's results section no longer gives its solved counts in the sentence this test reads"
     oracle, episodes, adaworld, twin, random, only_adaworld, only_twin, p = found.groups()
-    table = json.load(open(os.path.join(ROOT, "results/vp2_sampler/eval_info.json")))
+    table = committed_table("results/vp2_sampler")
     for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
                                 ("twin", "action-agnostic", twin), ("random", "random", random)):
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {label} solves {count}"
@@ -157,7 +165,7 @@ PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-
 
 
 def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_table():
-    prose = " ".join(results_section().split())
+    prose = results_prose()
     solved = r"(\d+) \(([a-z\d, ]+)\)"
     found = re.search(rf"the flow condition solves {solved}, AdaWorld {solved}, the discrete one {solved} and the twin "
                       rf"{solved}, the oracle (\d+); normalized over the \w+ tasks the oracle solves there, ([\d.]+), "
@@ -165,11 +173,12 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
                       r".*?flow minus AdaWorld (-?[\d.]+), (-?[\d.]+) to (-?[\d.]+)\)", prose)
     assert found, "the README's four-conditions paragraph no longer reads the way this test parses it"
     values = found.groups()
-    table = json.load(open(os.path.join(ROOT, "results/vp2_sampler/four_conditions/eval_info.json")))
+    table = committed_table("results/vp2_sampler/four_conditions")
     models = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
     for n, model in enumerate(models):
         total, by_task = values[2 * n: 2 * n + 2]
-        counts = {name: solved_by_task(table, model)[task] for name, task in PROSE_TASKS.items()}
+        by_id = solved_by_task(table, model)
+        counts = {name: by_id[task] for name, task in PROSE_TASKS.items()}
         assert int(total) == solved_episodes(table, model)[0], f"README: {model} solves {total}"
         assert by_task == ", ".join(f"{name} {c}" for name, c in counts.items() if c), f"README: {model} {by_task}"
         entry = table["models"][model]
