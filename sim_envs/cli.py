@@ -108,6 +108,8 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_type, positiona
         elif isinstance(default, tuple):
             shown = f" (default: {' '.join(map(str, default))})" if default else ""
             element = _tuple_element_type(f.type)
+            if element is int:
+                element, help_text = int_or_range, help_text + "; A-B for A to B inclusive"
             if f.metadata.get("repeat"):  # --env A --env B
                 parser.add_argument(name, action="append", type=element, default=None, help=help_text + shown,
                                     **destination)
@@ -129,13 +131,29 @@ def _tuple_element_type(annotation) -> type:
     return str
 
 
+def int_or_range(text: str) -> int | range:
+    """``7`` or ``0-29`` (inclusive): a range keeps a command over 30 instances readable."""
+    low, dash, high = text.partition("-")
+    try:
+        if not dash or not low:  # a plain (or negative) integer
+            return int(text)
+        low_value, high_value = int(low), int(high)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither an integer nor a range A-B") from None
+    if high_value < low_value:
+        raise argparse.ArgumentTypeError(f"range {text} is empty: write the low end first ({high}-{low})")
+    return range(low_value, high_value + 1)
+
+
 def config_from_arguments(config_type, args: argparse.Namespace):
     values = {}
     for f in fields(config_type):
         value = getattr(args, f.name)
         if value is None and f.metadata.get("repeat"):
             continue  # the option was not given: the field's default
-        values[f.name] = tuple(value) if isinstance(value, list) else value
+        if isinstance(value, list):
+            value = tuple(item for entry in value for item in (entry if isinstance(entry, range) else (entry,)))
+        values[f.name] = value
     return config_type(**values)
 
 

@@ -143,6 +143,20 @@ def test_help_never_shows_an_empty_default(command, capsys):
     assert "--out" in out and "(default: )" not in out
 
 
+def test_instances_given_as_a_range_count_the_same_episodes_as_listed_and_a_backwards_range_is_refused(tmp_path,
+                                                                                                       capsys):
+    from vp2_eval.cli import main
+
+    model = write_jsonl(tmp_path / "m.jsonl", [record("m", "vp2/A-v0", i, 1, i % 2 == 0) for i in range(6)])
+    assert main(["table", model, "--instances", "0-2", "5", "--out", str(tmp_path / "range")]) == 0
+    assert main(["table", model, "--instances", "0", "1", "2", "5", "--out", str(tmp_path / "listed")]) == 0
+    ranged, listed = (json.load(open(tmp_path / name / "eval_info.json")) for name in ("range", "listed"))
+    assert ranged == listed and ranged["instances"] == [0, 1, 2, 5]
+    with pytest.raises(SystemExit):
+        main(["table", model, "--instances", "5-2"])
+    assert "argument --instances: range 5-2 is empty: write the low end first (2-5)" in capsys.readouterr().err
+
+
 def test_a_report_goes_into_a_folder_it_makes_and_carries_the_tables_notes(tmp_path):
     from vp2_eval.report import ReportConfig, build_report
 
