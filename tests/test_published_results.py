@@ -158,6 +158,24 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
         f"README McNemar p = {p}"
 
 
+
+def test_the_readme_push_counts_are_the_committed_push_table():
+    """Past instance 29 only the push goes on: its running counts, like the main table's, are typed by hand."""
+    prose = results_prose()
+    found = re.search(r"over its instances 0-(\d+) \((\d+) episodes a model\) the oracle solves (\d+) \(([\d.]+) %\), "
+                      r"AdaWorld (\d+) \(([\d.]+) %\), the twin (\d+) \(([\d.]+) %\), uniform random actions (\d+) "
+                      r"\(([\d.]+) %\)", prose)
+    assert found, "the README's push paragraph no longer gives its counts in the sentence this test reads"
+    last, episodes, *counts = found.groups()
+    table = committed_table("results/vp2_sampler/push")
+    assert table["instances"] == list(range(int(last) + 1)), f"README: push instances 0-{last}"
+    for n, model in enumerate(("simulator", "adaworld", "action-agnostic", "random")):
+        count, percent = counts[2 * n: 2 * n + 2]
+        assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
+        push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
+        assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
+
+
 # the results prose's short names for tasks, in its solved-by-task parentheses
 PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
                "green": "vp2/RoboDesk-PushGreen-v1", "red": "vp2/RoboDesk-PushRed-v1",
