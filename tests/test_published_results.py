@@ -158,7 +158,6 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
         f"README McNemar p = {p}"
 
 
-
 def test_the_readme_push_counts_are_the_committed_push_table():
     """Past instance 29 only the push goes on: its running counts, like the main table's, are typed by hand."""
     prose = results_prose()

@@ -143,8 +143,7 @@ def test_help_never_shows_an_empty_default(command, capsys):
     assert "--out" in out and "(default: )" not in out
 
 
-def test_instances_given_as_a_range_count_the_same_episodes_as_listed_and_a_backwards_range_is_refused(tmp_path,
-                                                                                                       capsys):
+def test_instances_given_as_a_range_count_as_listed_and_a_backwards_range_is_refused(tmp_path, capsys):
     from vp2_eval.cli import main
 
     model = write_jsonl(tmp_path / "m.jsonl", [record("m", "vp2/A-v0", i, 1, i % 2 == 0) for i in range(6)])
