@@ -163,9 +163,10 @@ def test_the_readme_push_counts_are_the_committed_push_table():
     prose = results_prose()
     found = re.search(r"over its instances 0-(\d+) \((\d+) episodes a model\) the oracle solves (\d+) \(([\d.]+) %\), "
                       r"AdaWorld (\d+) \(([\d.]+) %\), the twin (\d+) \(([\d.]+) %\), uniform random actions (\d+) "
-                      r"\(([\d.]+) %\)", prose)
+                      r"\(([\d.]+) %\); paired by episode AdaWorld alone solves (\d+) and the twin alone (\d+) \(exact "
+                      r"McNemar p = ([\d.]+)\)", prose)
     assert found, "the README's push paragraph no longer gives its counts in the sentence this test reads"
-    last, episodes, *counts = found.groups()
+    last, episodes, *counts, only_adaworld, only_twin, p = found.groups()
     table = committed_table("results/vp2_sampler/push")
     assert table["instances"] == list(range(int(last) + 1)), f"README: push instances 0-{last}"
     for n, model in enumerate(("simulator", "adaworld", "action-agnostic", "random")):
@@ -173,6 +174,11 @@ def test_the_readme_push_counts_are_the_committed_push_table():
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
         assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
+    by_instance = open(os.path.join(ROOT, "results/vp2_sampler/push/by_instance.md")).read()
+    paired = re.search(r"only adaworld (\d+), only action-agnostic (\d+); McNemar's exact test p = ([\d.]+)",
+                       by_instance).groups()
+    assert (only_adaworld, only_twin) == paired[:2], f"README pairs the push {only_adaworld} / {only_twin}"
+    assert float(p) == float(f"{float(paired[2]):.2g}"), f"README push McNemar p = {p}"
 
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
