@@ -134,11 +134,18 @@ def solved_episodes(table: dict, model: str) -> tuple[int, int]:
             sum(t["episodes"] for t in table["models"][model]["tasks"].values()))
 
 
+def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
+    """The README gives an exact McNemar p to its first significant figure or more: compare it at its own figures."""
+    from vp2_eval.by_instance import mcnemar_exact_p
+
+    digits = len(p.replace(".", "").lstrip("0"))
+    assert float(p) == float(f"{mcnemar_exact_p(int(only_one), int(only_other)):.{digits}g}"), \
+        f"README McNemar p = {p} for {only_one} / {only_other}"
+
+
 def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committed_tables():
     """The results prose's running counts (solved per model, AdaWorld and the twin paired by episode) change with
     every sitting and are typed by hand, like the tables."""
-    from vp2_eval.by_instance import mcnemar_exact_p
-
     prose = results_prose()
     found = re.search(r"The oracle solves (\d+) of (\d+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
                       r"actions (\d+); paired by episode, AdaWorld alone solves (\d+) and the twin alone (\d+) "
@@ -153,9 +160,7 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     paired = re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
                        by_instance).groups()
     assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
-    digits = len(p.replace(".", "").lstrip("0"))  # the README gives p to its first significant figure or more
-    assert float(p) == float(f"{mcnemar_exact_p(int(only_adaworld), int(only_twin)):.{digits}g}"), \
-        f"README McNemar p = {p}"
+    assert_p_as_written(p, only_adaworld, only_twin)
 
 
 def test_the_readme_push_counts_are_the_committed_push_table():
@@ -175,10 +180,9 @@ def test_the_readme_push_counts_are_the_committed_push_table():
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
         assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
     by_instance = open(os.path.join(ROOT, "results/vp2_sampler/push/by_instance.md")).read()
-    paired = re.search(r"only adaworld (\d+), only action-agnostic (\d+); McNemar's exact test p = ([\d.]+)",
-                       by_instance).groups()
-    assert (only_adaworld, only_twin) == paired[:2], f"README pairs the push {only_adaworld} / {only_twin}"
-    assert float(p) == float(f"{float(paired[2]):.2g}"), f"README push McNemar p = {p}"
+    paired = re.search(r"only adaworld (\d+), only action-agnostic (\d+);", by_instance).groups()
+    assert (only_adaworld, only_twin) == paired, f"README pairs the push {only_adaworld} / {only_twin}"
+    assert_p_as_written(p, only_adaworld, only_twin)
 
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
