@@ -134,6 +134,12 @@ def solved_episodes(table: dict, model: str) -> tuple[int, int]:
             sum(t["episodes"] for t in table["models"][model]["tasks"].values()))
 
 
+def committed_pairing(folder: str) -> tuple[str, str, str]:
+    """(episodes paired, solved only by AdaWorld, only by the twin) from a committed by_instance.md."""
+    by_instance = open(os.path.join(ROOT, folder, "by_instance.md")).read()
+    return re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
+                     by_instance).groups()
+
 def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
     """The README gives an exact McNemar p to its first significant figure or more: compare it at its own figures."""
     from vp2_eval.by_instance import mcnemar_exact_p
@@ -156,10 +162,7 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
                                 ("twin", "action-agnostic", twin), ("random", "random", random)):
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {label} solves {count}"
-    by_instance = open(os.path.join(ROOT, "results/vp2_sampler/by_instance.md")).read()
-    paired = re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
-                       by_instance).groups()
-    assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
+    assert (episodes, only_adaworld, only_twin) == committed_pairing("results/vp2_sampler"), f"README pairs {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
 
 
@@ -179,9 +182,7 @@ def test_the_readme_push_counts_are_the_committed_push_table():
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
         assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
-    by_instance = open(os.path.join(ROOT, "results/vp2_sampler/push/by_instance.md")).read()
-    paired = re.search(r"only adaworld (\d+), only action-agnostic (\d+);", by_instance).groups()
-    assert (only_adaworld, only_twin) == paired, f"README pairs the push {only_adaworld} / {only_twin}"
+    assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
 
 
