@@ -5,6 +5,8 @@ import json
 import os
 import re
 import shlex
+import subprocess
+import sys
 
 import pytest
 
@@ -140,6 +142,7 @@ def committed_pairing(folder: str) -> tuple[str, str, str]:
     return re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
                      by_instance).groups()
 
+
 def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
     """The README gives an exact McNemar p to its first significant figure or more: compare it at its own figures."""
     from vp2_eval.by_instance import mcnemar_exact_p
@@ -185,6 +188,28 @@ def test_the_readme_push_counts_are_the_committed_push_table():
     assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
 
+
+
+def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
+    """CAMPAIGN.md's push table (objects, reach, seeds solved, objects knocked off) is pasted from
+    benchmarks/push_instances.py: a re-run record or a retyped cell would otherwise go unnoticed."""
+    campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
+    section = campaign[campaign.index("## The push past instance 29"):]
+    rows = re.findall(r"^\| \d+ \|.*\|$", section[:section.index("\n## ")], flags=re.MULTILINE)
+    instances = [row.split("|")[1].strip() for row in rows]
+    assert instances, "CAMPAIGN.md's push section no longer has its one-row-per-instance table"
+    assert f"push_instances.py --instances {instances[0]}-{instances[-1]}`" in section, "the rows' command names them"
+    for committed, computed in zip(rows, push_instances("--instances", *instances), strict=True):
+        assert committed == computed
+    moves_command = re.search(r"push_instances.py (--instances [\d-]+ --moves)`", section)
+    moves = push_instances(*moves_command.group(1).split())
+    assert "\n".join(moves) in section, f"CAMPAIGN.md's --moves table is not {moves}"
+
+
+def push_instances(*arguments: str) -> list[str]:
+    script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/push_instances.py"), *arguments],
+                            capture_output=True, text=True, check=True, cwd=ROOT)
+    return script.stdout.splitlines()
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
 PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
