@@ -1,6 +1,7 @@
 """What each robosuite push instance asks and what each model made of it, read from the task file's states and the
 committed episode records: the rows of ``results/vp2_sampler/CAMPAIGN.md``'s push table, and with ``--moves`` how
-often each model's episodes end with the objects nearer their goal than they started, or farther.
+often each model's episodes end with the objects nearer their goal than they started, or farther, and with ``--reach``
+whether the instances the oracle solves start with their nearest object to move closer to the hand.
 
 A row gives each object the goal moves more than the 5 cm success radius (its distance, its direction off +x, away
 from the arm's base, and where it starts from the hand, ahead / beside), the nearest such object's reach (its distance
@@ -9,6 +10,7 @@ an object off the table (ending over 1 m from its goal). A test holds CAMPAIGN.m
 
     .venv/bin/python benchmarks/push_instances.py --instances 30-39
     .venv/bin/python benchmarks/push_instances.py --instances 0-39 --moves
+    .venv/bin/python benchmarks/push_instances.py --instances 0-39 --reach
 """
 from __future__ import annotations
 
@@ -119,11 +121,31 @@ def moves_table(instances: list[TaskInstance], env, records: dict[str, dict[int,
     return "\n".join(lines)
 
 
+def reach_sentence(instances: list[TaskInstance], env, records: dict[str, dict[int, list[dict]]]) -> str:
+    """The reach check: the nearest object to move's reach on the instances the oracle solves at least once against
+    those it never solves, by a two-sided Mann-Whitney U test (post hoc: it was looked at after the results)."""
+    from scipy.stats import mannwhitneyu
+
+    solved, never = [], []
+    for instance in instances:
+        oracle = records["simulator"].get(instance.index, [])
+        (solved if any(r["success"] for r in oracle) else never).append(reach_cm(layout(env, instance)))
+    if not solved or not never:
+        raise SystemExit("--reach needs instances the oracle solves and instances it never solves")
+    p = mannwhitneyu(solved, never, alternative="two-sided").pvalue
+    first, last = instances[0].index, instances[-1].index
+    return (f"a median {np.median(solved):.1f} cm from the hand on the {len(solved)} instances of {first}-{last} the "
+            f"oracle solves at least once, {np.median(never):.1f} cm on the {len(never)} it never solves "
+            f"({min(solved):.0f}-{max(solved):.0f} against {min(never):.0f}-{max(never):.0f} cm; p = {p:#.2g})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--instances", type=int_or_range, nargs="+", default=[range(30, 40)],
                         help="push instances (or ranges A-B, inclusive)")
-    parser.add_argument("--moves", action="store_true", help="print the nearer / farther table instead of the rows")
+    shown = parser.add_mutually_exclusive_group()
+    shown.add_argument("--moves", action="store_true", help="print the nearer / farther table instead of the rows")
+    shown.add_argument("--reach", action="store_true", help="print the reach check instead of the rows")
     parser.add_argument("--results-dir", default="results", help="where the MODELS' record files are")
     parser.add_argument("--tasks-dir", default=DEFAULT_TASKS_DIR)
     args = parser.parse_args()
@@ -137,7 +159,12 @@ def main() -> None:
     env.reset(seed=0)
     records = model_records(args.results_dir)
     instances = [all_instances[i] for i in wanted]
-    print(moves_table(instances, env, records) if args.moves else "\n".join(instance_rows(instances, env, records)))
+    if args.moves:
+        print(moves_table(instances, env, records))
+    elif args.reach:
+        print(reach_sentence(instances, env, records))
+    else:
+        print("\n".join(instance_rows(instances, env, records)))
     env.close()
 
 

@@ -191,19 +191,23 @@ def test_the_readme_push_counts_are_the_committed_push_table():
 
 
 def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
-    """CAMPAIGN.md's push table (objects, reach, seeds solved, objects knocked off) is pasted from
-    benchmarks/push_instances.py: a re-run record or a retyped cell would otherwise go unnoticed."""
+    """CAMPAIGN.md's push rows (objects, reach, seeds solved, objects knocked off), its reach check and its
+    nearer / farther table are pasted from benchmarks/push_instances.py: a re-run record or a retyped number would
+    otherwise go unnoticed (a miscounted group once did)."""
     campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
-    section = campaign[campaign.index("## The push past instance 29"):]
-    rows = re.findall(r"^\| \d+ \|.*\|$", section[:section.index("\n## ")], flags=re.MULTILINE)
+    start = campaign.index("## The push past instance 29")
+    section = campaign[start:campaign.index("\n## ", start)]
+    rows = re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE)
     instances = [row.split("|")[1].strip() for row in rows]
     assert instances, "CAMPAIGN.md's push section no longer has its one-row-per-instance table"
     assert f"push_instances.py --instances {instances[0]}-{instances[-1]}`" in section, "the rows' command names them"
     for committed, computed in zip(rows, push_instances("--instances", *instances), strict=True):
         assert committed == computed
-    moves_command = re.search(r"push_instances.py (--instances [\d-]+ --moves)`", section)
-    moves = push_instances(*moves_command.group(1).split())
-    assert "\n".join(moves) in section, f"CAMPAIGN.md's --moves table is not {moves}"
+    for shown in ("--moves", "--reach"):
+        command = re.search(rf"push_instances.py (--instances [\d-]+ {shown})`", section)
+        assert command, f"CAMPAIGN.md's push section no longer gives its {shown} command"
+        printed = " ".join(" ".join(push_instances(*command.group(1).split())).split())
+        assert printed in " ".join(section.split()), f"CAMPAIGN.md's {shown} output is not {printed}"
 
 
 def push_instances(*arguments: str) -> list[str]:
