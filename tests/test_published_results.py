@@ -200,14 +200,15 @@ def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
     rows = re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE)
     instances = [row.split("|")[1].strip() for row in rows]
     assert instances, "CAMPAIGN.md's push section no longer has its one-row-per-instance table"
-    assert f"push_instances.py --instances {instances[0]}-{instances[-1]}`" in section, "the rows' command names them"
+    flat = " ".join(section.split())
+    assert f"push_instances.py --instances {instances[0]}-{instances[-1]}`" in flat, "the rows' command names them"
     for committed, computed in zip(rows, push_instances("--instances", *instances), strict=True):
         assert committed == computed
     for shown in ("--moves", "--reach"):
-        command = re.search(rf"push_instances.py (--instances [\d-]+ {shown})`", section)
+        command = re.search(rf"push_instances.py\s+(--instances\s+[\d-]+\s+{shown})`", section)
         assert command, f"CAMPAIGN.md's push section no longer gives its {shown} command"
         printed = " ".join(" ".join(push_instances(*command.group(1).split())).split())
-        assert printed in " ".join(section.split()), f"CAMPAIGN.md's {shown} output is not {printed}"
+        assert printed in flat, f"CAMPAIGN.md's {shown} output is not {printed}"
 
 
 def push_instances(*arguments: str) -> list[str]:
