@@ -165,7 +165,8 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
                                 ("twin", "action-agnostic", twin), ("random", "random", random)):
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {label} solves {count}"
-    assert (episodes, only_adaworld, only_twin) == committed_pairing("results/vp2_sampler"), f"README pairs {only_adaworld} / {only_twin}"
+    assert (episodes, only_adaworld, only_twin) == committed_pairing("results/vp2_sampler"), \
+        f"README pairs {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
 
 
@@ -185,9 +186,9 @@ def test_the_readme_push_counts_are_the_committed_push_table():
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
         assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
-    assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], f"README pairs the push {only_adaworld} / {only_twin}"
+    assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], \
+        f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
-
 
 
 def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
@@ -215,6 +216,7 @@ def push_instances(*arguments: str) -> list[str]:
     script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/push_instances.py"), *arguments],
                             capture_output=True, text=True, check=True, cwd=ROOT)
     return script.stdout.splitlines()
+
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
 PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
