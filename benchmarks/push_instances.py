@@ -66,7 +66,9 @@ def objects_cell(push: PushLayout) -> str:
     parts = []
     for i in push.moved:
         shift, from_hand = push.goal[i] - push.start[i], (push.start[i] - push.hand) * 100
-        direction = math.degrees(math.atan2(shift[1], shift[0]))
+        # rounded to whole degrees and centimetres first, and 0.0 added, so that a tiny negative prints "+0", not "-0"
+        direction = round(math.degrees(math.atan2(shift[1], shift[0]))) + 0.0
+        from_hand = np.round(from_hand) + 0.0
         parts.append(f"{np.linalg.norm(shift) * 100:.1f} cm at {direction:+.0f}°, "
                      f"from {from_hand[0]:+.0f} / {from_hand[1]:+.0f} cm")
     return "; ".join(parts)
