@@ -143,6 +143,18 @@ def committed_pairing(folder: str) -> tuple[str, str, str]:
                      by_instance).groups()
 
 
+def assert_sign_test_as_written(prose_after: str, folder: str) -> None:
+    """The next sign test after a paragraph's McNemar p: its instance counts are the committed by_instance.md's."""
+    written = re.search(r"by task instance AdaWorld solves more seeds on (\d+), the twin on (\d+): sign test "
+                        r"p = ([\d.]+)", prose_after)
+    assert written, "the README no longer gives the sign test beside its McNemar p in the sentence this test reads"
+    by_instance = open(os.path.join(ROOT, folder, "by_instance.md")).read()
+    committed = re.search(r"task instances where one solved more of the seeds both ran: adaworld (\d+), "
+                          r"action-agnostic (\d+);", by_instance)
+    assert written.groups()[:2] == committed.groups(), f"README: sign test over {written.groups()[:2]} instances"
+    assert_p_as_written(written.group(3), *committed.groups())
+
+
 def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
     """The README gives an exact McNemar p to its first significant figure or more: compare it at its own figures."""
     from vp2_eval.by_instance import mcnemar_exact_p
@@ -168,6 +180,7 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     assert (episodes, only_adaworld, only_twin) == committed_pairing("results/vp2_sampler"), \
         f"README pairs {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
+    assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler")
 
 
 def test_the_readme_push_counts_are_the_committed_push_table():
@@ -189,6 +202,7 @@ def test_the_readme_push_counts_are_the_committed_push_table():
     assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], \
         f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
+    assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler/push")
 
 
 def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():

@@ -204,8 +204,22 @@ def test_by_instance_counts_each_instance_and_pairs_the_first_two_files_episode_
     assert rows[3] == "| 1 | 0/2 | 1/2 (RobosuitePush 1) | 0 / 1 | 4/4 (PushBlue 2, RobosuitePush 2) |"
     assert rows[4].startswith("| all | 3/6 (PushBlue 2, RobosuitePush 1) | 2/6 (PushBlue 1, RobosuitePush 1) | 2 / 1 |")
     # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped)
-    assert rows[-1] == ("paired over the 6 episodes both ran (same task, instance and seed): only m 2, only n 1; "
+    assert rows[-2] == ("paired over the 6 episodes both ran (same task, instance and seed): only m 2, only n 1; "
                         "McNemar's exact test p = 1.0000")
+    # m solves more seeds of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out
+    assert rows[-1] == "task instances where one solved more of the seeds both ran: m 2, n 1; sign test p = 1.0000"
+
+
+def test_instances_ahead_counts_an_instance_once_however_many_of_its_seeds_differ():
+    from vp2_eval.by_instance import instances_ahead, paired_counts
+
+    task = "vp2/RobosuitePush-v1"
+    # instance 0: m solves all three seeds, n none; instance 1: n solves seed 1 only; seed 4 only m ran
+    m = [record("m", task, 0, s, True) for s in (1, 2, 3)] + [record("m", task, 1, 1, False),
+                                                             record("m", task, 1, 4, True)]
+    n = [record("n", task, 0, s, False) for s in (1, 2, 3)] + [record("n", task, 1, 1, True)]
+    assert paired_counts(m, n) == (3, 1, 4)
+    assert instances_ahead(m, n) == (1, 1)
 
 
 def test_mcnemar_exact_p_matches_the_binomial_tail():

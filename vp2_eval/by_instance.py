@@ -2,7 +2,9 @@
 
 A campaign runs an instance at a time; one row per instance shows whether a model's successes come from one lucky
 instance or from many. Two models that planned the same episodes (task, instance, seed) are compared fairly on the
-episodes exactly one of them solved (McNemar's exact test), which rates ± standard error over seeds cannot do.
+episodes exactly one of them solved (McNemar's exact test), which rates ± standard error over seeds cannot do. An
+instance's seeds share its start and goal, so they are not independent trials: the same coin test over task
+instances (which model solved more of their seeds, a sign test) says whether one easy instance carries the difference.
 """
 from __future__ import annotations
 
@@ -27,11 +29,24 @@ def solved_cell(records: list[dict], tasks: list[str]) -> str:
     return f"{sum(solved.values())}/{len(records)}" + (f" ({by_task})" if by_task else "")
 
 
-def paired_counts(a: list[dict], b: list[dict]) -> tuple[int, int, int]:
-    """(solved only by a, solved only by b, episodes both ran), matching episodes by task, instance and seed."""
+def paired_outcomes(a: list[dict], b: list[dict]) -> list[tuple[dict, bool, bool]]:
+    """(a's record, a solved it, b solved it) for each episode both ran, matched by task, instance and seed."""
     b_success = {episode_key(r): bool(r["success"]) for r in b}
-    shared = [(bool(r["success"]), b_success[episode_key(r)]) for r in a if episode_key(r) in b_success]
-    return sum(x and not y for x, y in shared), sum(y and not x for x, y in shared), len(shared)
+    return [(r, bool(r["success"]), b_success[episode_key(r)]) for r in a if episode_key(r) in b_success]
+
+
+def paired_counts(a: list[dict], b: list[dict]) -> tuple[int, int, int]:
+    """(solved only by a, solved only by b, episodes both ran)."""
+    shared = paired_outcomes(a, b)
+    return sum(x and not y for _, x, y in shared), sum(y and not x for _, x, y in shared), len(shared)
+
+
+def instances_ahead(a: list[dict], b: list[dict]) -> tuple[int, int]:
+    """(task instances where a solved more of the seeds both ran, those where b did); ties are left out."""
+    margin = Counter()
+    for r, x, y in paired_outcomes(a, b):
+        margin[r["task"], int(r["instance"])] += x - y
+    return sum(m > 0 for m in margin.values()), sum(m < 0 for m in margin.values())
 
 
 def mcnemar_exact_p(only_a: int, only_b: int) -> float:
@@ -77,4 +92,8 @@ def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: 
         p = shown_p(mcnemar_exact_p(only_a, only_b))
         lines.append(f"paired over the {shared} episodes both ran (same task, instance and seed): only {pair[0]} "
                      f"{only_a}, only {pair[1]} {only_b}; McNemar's exact test p {p}")
+        ahead_a, ahead_b = instances_ahead(runs[pair[0]], runs[pair[1]])
+        p = shown_p(mcnemar_exact_p(ahead_a, ahead_b))  # the same fair coin, tossed once per task instance
+        lines.append(f"task instances where one solved more of the seeds both ran: {pair[0]} {ahead_a}, {pair[1]} "
+                     f"{ahead_b}; sign test p {p}")
     return "\n".join(lines)
