@@ -10,7 +10,9 @@ import sys
 
 import pytest
 
+from data_gen.task_sets import load_task_file
 from vp2_eval.cli import main
+from vp2_eval.suites import task_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REBUILT_FILES = ("table.md", "table.csv", "eval_info.json", "by_instance.md")
@@ -112,8 +114,14 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
                 assert label.startswith("paper:"), f"README results row {label!r}: not a model of ours or the paper's"
                 continue
             model, table = MODELS[label], tables["out"]
-            instances = re.search(r"\(instances (\d+)-(\d+)", row["model"]).groups()
-            assert [int(i) for i in instances] == [min(table["instances"]), max(table["instances"])], row["model"]
+            if "(all instances" in row["model"]:
+                for task, entry in table["models"][model]["tasks"].items():
+                    in_file = len(load_task_file(task_file(task)))
+                    assert entry["instances"] == list(range(in_file)), \
+                        f"README {label}: all instances, the table {len(entry['instances'])} of {task}'s {in_file}"
+            else:
+                instances = re.search(r"\(instances (\d+)-(\d+)", row["model"]).groups()
+                assert [int(i) for i in instances] == [min(table["instances"]), max(table["instances"])], row["model"]
             for column, value in row.items():
                 if column in TASKS:
                     assert value == cell(table, model, column), f"README {label} {column}: {value}"
@@ -168,11 +176,12 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     """The results prose's running counts (solved per model, AdaWorld and the twin paired by episode) change with
     every sitting and are typed by hand, like the tables."""
     prose = results_prose()
-    found = re.search(r"The oracle solves (\d+) of (\d+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
+    found = re.search(r"The oracle solves (\d+) of ([\d,]+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
                       r"actions (\d+); paired by episode, AdaWorld alone solves (\d+) and the twin alone (\d+) "
                       r"\(exact McNemar p = ([\d.]+)", prose)
     assert found, "the README's results section no longer gives its solved counts in the sentence this test reads"
     oracle, episodes, adaworld, twin, random, only_adaworld, only_twin, p = found.groups()
+    episodes = episodes.replace(",", "")  # 1,000
     table = committed_table("results/vp2_sampler")
     for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
                                 ("twin", "action-agnostic", twin), ("random", "random", random)):
@@ -184,7 +193,8 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
 
 
 def test_the_readme_push_counts_are_the_committed_push_table():
-    """Past instance 29 only the push goes on: its running counts, like the main table's, are typed by hand."""
+    """The push's own table, the two learned models paired on the paper's headline task alone: its counts, like the
+    main table's, are typed by hand."""
     prose = results_prose()
     found = re.search(r"over its instances 0-(\d+) \((\d+) episodes a model\) the oracle solves (\d+) \(([\d.]+) %\), "
                       r"AdaWorld (\d+) \(([\d.]+) %\), the twin (\d+) \(([\d.]+) %\), uniform random actions (\d+) "
