@@ -173,8 +173,8 @@ def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
 
 
 def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committed_tables():
-    """The results prose's running counts (solved per model, AdaWorld and the twin paired by episode) change with
-    every sitting and are typed by hand, like the tables."""
+    """The results prose's counts (solved per model, AdaWorld and the twin paired by episode) are typed by hand, like
+    the tables."""
     prose = results_prose()
     found = re.search(r"The oracle solves (\d+) of ([\d,]+) episodes, AdaWorld (\d+), the twin (\d+), uniform random "
                       r"actions (\d+); paired by episode, AdaWorld alone solves (\d+) and the twin alone (\d+) "
