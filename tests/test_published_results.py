@@ -1,6 +1,7 @@
 """The README's published results: each `vp2-eval table` command its results section gives rebuilds the committed
 tables from the committed records byte for byte, and the README's own tables carry the same numbers. These are the
 first promises a reader checks, and the README's tables are typed by hand."""
+import functools
 import json
 import os
 import re
@@ -102,6 +103,11 @@ def cell(table: dict, model: str, column: str) -> str:
     return f"{task['success_pct']:.2f} ± {task['stderr_pct']:.2f}" if task else "-"
 
 
+@functools.cache
+def instances_in_task_file(task: str) -> int:
+    return len(load_task_file(task_file(task)))
+
+
 def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
     section_tables = [rows for rows in markdown_tables(results_section()) if "Robosuite push" in rows[0]]
     assert len(section_tables) == len(README_TABLES)
@@ -116,7 +122,7 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
             model, table = MODELS[label], tables["out"]
             if "(all instances" in row["model"]:
                 for task, entry in table["models"][model]["tasks"].items():
-                    in_file = len(load_task_file(task_file(task)))
+                    in_file = instances_in_task_file(task)
                     assert entry["instances"] == list(range(in_file)), \
                         f"README {label}: all instances, the table {len(entry['instances'])} of {task}'s {in_file}"
             else:
