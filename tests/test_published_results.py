@@ -150,11 +150,14 @@ def solved_episodes(table: dict, model: str) -> tuple[int, int]:
             sum(t["episodes"] for t in table["models"][model]["tasks"].values()))
 
 
-def committed_pairing(folder: str) -> tuple[str, str, str]:
-    """(episodes paired, solved only by AdaWorld, only by the twin) from a committed by_instance.md."""
+def committed_pair(folder: str, first: str, second: str) -> tuple[str, ...]:
+    """(episodes paired, solved only by first, only by second, instances where first solved more seeds, where second
+    did) from a committed by_instance.md's pairs table."""
     by_instance = open(os.path.join(ROOT, folder, "by_instance.md")).read()
-    return re.search(r"paired over the (\d+) episodes both ran .*?: only adaworld (\d+), only action-agnostic (\d+)",
-                     by_instance).groups()
+    cells = r" \| (\d+) \| (\d+) / (\d+) \| [^|]+ \| (\d+) / (\d+) \|"
+    row = re.search(rf"^\| {re.escape(first)} / {re.escape(second)}{cells}", by_instance, re.MULTILINE)
+    assert row, f"{folder}/by_instance.md pairs no {first} with {second}"
+    return row.groups()
 
 
 def assert_sign_test_as_written(prose_after: str, folder: str) -> None:
@@ -162,11 +165,9 @@ def assert_sign_test_as_written(prose_after: str, folder: str) -> None:
     written = re.search(r"by task instance AdaWorld solves more seeds on (\d+), the twin on (\d+): sign test "
                         r"p = ([\d.]+)", prose_after)
     assert written, "the README no longer gives the sign test beside its McNemar p in the sentence this test reads"
-    by_instance = open(os.path.join(ROOT, folder, "by_instance.md")).read()
-    committed = re.search(r"task instances where one solved more of the seeds both ran: adaworld (\d+), "
-                          r"action-agnostic (\d+);", by_instance)
-    assert written.groups()[:2] == committed.groups(), f"README: sign test over {written.groups()[:2]} instances"
-    assert_p_as_written(written.group(3), *committed.groups())
+    committed = committed_pair(folder, "adaworld", "action-agnostic")[3:]
+    assert written.groups()[:2] == committed, f"README: sign test over {written.groups()[:2]} instances"
+    assert_p_as_written(written.group(3), *committed)
 
 
 def assert_p_as_written(p: str, only_one: str, only_other: str) -> None:
@@ -192,8 +193,8 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     for label, model, count in (("oracle", "simulator", oracle), ("AdaWorld", "adaworld", adaworld),
                                 ("twin", "action-agnostic", twin), ("random", "random", random)):
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {label} solves {count}"
-    assert (episodes, only_adaworld, only_twin) == committed_pairing("results/vp2_sampler"), \
-        f"README pairs {only_adaworld} / {only_twin}"
+    paired = committed_pair("results/vp2_sampler", "adaworld", "action-agnostic")[:3]
+    assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
     assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler")
 
@@ -215,8 +216,8 @@ def test_the_readme_push_counts_are_the_committed_push_table():
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
         assert percent == f"{push['success_pct']:.2f}", f"README: {model} {percent} %"
-    assert (only_adaworld, only_twin) == committed_pairing("results/vp2_sampler/push")[1:], \
-        f"README pairs the push {only_adaworld} / {only_twin}"
+    paired = committed_pair("results/vp2_sampler/push", "adaworld", "action-agnostic")[1:3]
+    assert (only_adaworld, only_twin) == paired, f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
     assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler/push")
 
@@ -278,3 +279,25 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
     difference = table["aggregate_difference"]
     assert difference["models"] == ["optical-flow", "adaworld"]
     assert values[17:] == tuple(f"{v:.2f}" for v in (difference["difference"], *difference["interval"]))
+
+
+def test_the_readme_four_conditions_pairings_are_the_committed_by_instance_md():
+    """Five pairs, by episode (McNemar) and by task instance (sign test), each typed by hand from the pairs table."""
+    prose = results_prose()
+    count = r"(\d+) / (\d+) \(p = ([\d.]+)\)"
+    by_episode = re.search(rf"flow alone solves (\d+) and AdaWorld alone (\d+) \(exact McNemar p = ([\d.]+),.*?flow "
+                           rf"against the discrete condition {count}, AdaWorld against the discrete condition {count}, "
+                           rf"flow against the twin {count}, AdaWorld against the twin {count};", prose)
+    ahead = r"(\d+) to (\d+) \(p = ([\d.]+)\)"
+    by_instance = re.search(rf"flow leads AdaWorld on (\d+) instances to (\d+) \(p = ([\d.]+)\), flow the discrete "
+                            rf"condition {ahead}, AdaWorld the discrete condition {ahead}, flow the twin {ahead}, "
+                            rf"AdaWorld the twin {ahead}\.", prose)
+    assert by_episode and by_instance, "the README's four-conditions pairings no longer read the way this test parses"
+    pairs = [("optical-flow", "adaworld"), ("optical-flow", "adaworld-discrete"), ("adaworld", "adaworld-discrete"),
+             ("optical-flow", "action-agnostic"), ("adaworld", "action-agnostic")]
+    for n, (first, second) in enumerate(pairs):
+        committed = committed_pair("results/vp2_sampler/four_conditions", first, second)
+        for written, counts in ((by_episode, committed[1:3]), (by_instance, committed[3:])):
+            only_first, only_second, p = written.groups()[3 * n: 3 * n + 3]
+            assert (only_first, only_second) == counts, f"README: {first} / {second} {only_first} / {only_second}"
+            assert_p_as_written(p, only_first, only_second)

@@ -203,11 +203,23 @@ def test_by_instance_counts_each_instance_and_pairs_the_first_two_files_episode_
                        "| 4/4 (PushBlue 2, RobosuitePush 2) |")
     assert rows[3] == "| 1 | 0/2 | 1/2 (RobosuitePush 1) | 0 / 1 | 4/4 (PushBlue 2, RobosuitePush 2) |"
     assert rows[4].startswith("| all | 3/6 (PushBlue 2, RobosuitePush 1) | 2/6 (PushBlue 1, RobosuitePush 1) | 2 / 1 |")
-    # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped)
-    assert rows[-2] == ("paired over the 6 episodes both ran (same task, instance and seed): only m 2, only n 1; "
-                        "McNemar's exact test p = 1.0000")
-    # m solves more seeds of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out
-    assert rows[-1] == "task instances where one solved more of the seeds both ran: m 2, n 1; sign test p = 1.0000"
+    # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped); m solves more seeds
+    # of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out
+    assert rows[-3:] == ["| pair | episodes both ran | solved by only one | McNemar's exact p | task instances ahead "
+                         "| sign test p |", "|---|---|---|---|---|---|",
+                         "| m / n | 6 | 2 / 1 | 1.0000 | 2 / 1 | 1.0000 |"]
+
+
+def test_by_instance_pairs_every_two_runs_in_the_order_given(tmp_path):
+    task = "vp2/RobosuitePush-v1"
+    # m solves seeds 1-2, n seed 1, r none: m / n 1 / 0, m / r 2 / 0, n / r 1 / 0
+    runs = {name: [record(name, task, 0, s, s <= solved) for s in (1, 2)] for name, solved in (("m", 2), ("n", 1),
+                                                                                               ("r", 0))}
+    paths = tuple(write_jsonl(tmp_path / f"{name}.jsonl", rs) for name, rs in runs.items())
+    write_table(TableConfig(results=paths, out=str(tmp_path / "t"), by_instance=True))
+    rows = open(tmp_path / "t" / "by_instance.md").read().splitlines()
+    assert [row.split(" | ")[:3] for row in rows[-3:]] == [["| m / n", "2", "1 / 0"], ["| m / r", "2", "2 / 0"],
+                                                           ["| n / r", "2", "1 / 0"]]
 
 
 def test_instances_ahead_counts_an_instance_once_however_many_of_its_seeds_differ():

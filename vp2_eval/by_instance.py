@@ -1,4 +1,5 @@
-"""``vp2-eval table --by-instance``: episodes solved per instance and task, and two models paired episode by episode.
+"""``vp2-eval table --by-instance``: episodes solved per instance and task, and every two models paired, episode by
+episode and instance by instance.
 
 A campaign runs an instance at a time; one row per instance shows whether a model's successes come from one lucky
 instance or from many. Two models that planned the same episodes (task, instance, seed) are compared fairly on the
@@ -59,12 +60,13 @@ def mcnemar_exact_p(only_a: int, only_b: int) -> float:
 
 
 def shown_p(p: float) -> str:
-    return f"= {p:.4f}" if p >= 1e-4 else "< 0.0001"
+    return f"{p:.4f}" if p >= 1e-4 else "< 0.0001"
 
 
 def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: list[dict] | None = None) -> str:
     """One row per instance: each run's solved episodes by task; with two or more runs, the episodes only the first
-    or only the second solved; the oracle's last. A last row sums the instances, a line under it gives the test."""
+    or only the second solved; the oracle's last. A last row sums the instances; a table under it pairs every two
+    runs."""
     columns = dict(runs) | ({"oracle": oracle} if oracle is not None else {})
     names = list(runs)
     pair = names[:2] if len(names) >= 2 else []
@@ -88,12 +90,22 @@ def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: 
     lines.append(row("all", columns))
     lines += ["", "solved/episodes run per instance, and the solved ones by task"]
     if pair:
-        only_a, only_b, shared = paired_counts(runs[pair[0]], runs[pair[1]])
-        p = shown_p(mcnemar_exact_p(only_a, only_b))
-        lines.append(f"paired over the {shared} episodes both ran (same task, instance and seed): only {pair[0]} "
-                     f"{only_a}, only {pair[1]} {only_b}; McNemar's exact test p {p}")
-        ahead_a, ahead_b = instances_ahead(runs[pair[0]], runs[pair[1]])
-        p = shown_p(mcnemar_exact_p(ahead_a, ahead_b))  # the same fair coin, tossed once per task instance
-        lines.append(f"task instances where one solved more of the seeds both ran: {pair[0]} {ahead_a}, {pair[1]} "
-                     f"{ahead_b}; sign test p {p}")
+        lines += ["", pairs_markdown(runs)]
+    return "\n".join(lines)
+
+
+def pairs_markdown(runs: dict[str, list[dict]]) -> str:
+    """Every two runs paired: the episodes only one solved (McNemar's exact test) and the task instances where one
+    solved more of the seeds both ran (the same fair coin, tossed once per task instance: a sign test)."""
+    header = ["pair", "episodes both ran", "solved by only one", "McNemar's exact p", "task instances ahead",
+              "sign test p"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    names = list(runs)
+    for i, first in enumerate(names):
+        for second in names[i + 1:]:
+            only_a, only_b, shared = paired_counts(runs[first], runs[second])
+            ahead_a, ahead_b = instances_ahead(runs[first], runs[second])
+            by_episode, by_instance = mcnemar_exact_p(only_a, only_b), mcnemar_exact_p(ahead_a, ahead_b)
+            lines.append(f"| {first} / {second} | {shared} | {only_a} / {only_b} | {shown_p(by_episode)} "
+                         f"| {ahead_a} / {ahead_b} | {shown_p(by_instance)} |")
     return "\n".join(lines)

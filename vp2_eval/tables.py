@@ -35,7 +35,7 @@ class TableConfig:
         "help": "leave these tasks (ids, or suite names) out of every file and the aggregate: a figure without a task "
                 "whose oracle rate is too small to divide by"})
     by_instance: bool = field(default=False, metadata={
-        "help": "also write by_instance.md: episodes solved per instance and task, and the first two results files "
+        "help": "also write by_instance.md: episodes solved per instance and task, and every two results files "
                 "paired episode by episode (solved by only one of them, McNemar's exact test) and task instance by "
                 "task instance (which solved more of its seeds, a sign test)"})
     resamples: int = field(default=2000, metadata={
