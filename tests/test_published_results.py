@@ -197,6 +197,11 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
     assert (episodes, only_adaworld, only_twin) == paired, f"README pairs {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
     assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler")
+    beyond = re.search(r"the oracle is no upper bound: AdaWorld solves (\d+) episodes it does not, the twin (\d+) ",
+                       prose)
+    assert beyond, "the README no longer says how many episodes each model solves that the oracle does not"
+    for model, count in zip(("adaworld", "action-agnostic"), beyond.groups()):
+        assert count == committed_pair("results/vp2_sampler", model, "simulator")[1], f"README: {model} beyond {count}"
 
 
 def test_the_readme_push_counts_are_the_committed_push_table():
