@@ -9,6 +9,7 @@ instances (which model solved more of their seeds, a sign test) says whether one
 """
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 
@@ -100,12 +101,10 @@ def pairs_markdown(runs: dict[str, list[dict]]) -> str:
     header = ["pair", "episodes both ran", "solved by only one", "McNemar's exact p", "task instances ahead",
               "sign test p"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    names = list(runs)
-    for i, first in enumerate(names):
-        for second in names[i + 1:]:
-            only_a, only_b, shared = paired_counts(runs[first], runs[second])
-            ahead_a, ahead_b = instances_ahead(runs[first], runs[second])
-            by_episode, by_instance = mcnemar_exact_p(only_a, only_b), mcnemar_exact_p(ahead_a, ahead_b)
-            lines.append(f"| {first} / {second} | {shared} | {only_a} / {only_b} | {shown_p(by_episode)} "
-                         f"| {ahead_a} / {ahead_b} | {shown_p(by_instance)} |")
+    for first, second in itertools.combinations(runs, 2):
+        only_a, only_b, shared = paired_counts(runs[first], runs[second])
+        ahead_a, ahead_b = instances_ahead(runs[first], runs[second])
+        by_episode, by_instance = mcnemar_exact_p(only_a, only_b), mcnemar_exact_p(ahead_a, ahead_b)
+        lines.append(f"| {first} / {second} | {shared} | {only_a} / {only_b} | {shown_p(by_episode)} "
+                     f"| {ahead_a} / {ahead_b} | {shown_p(by_instance)} |")
     return "\n".join(lines)
