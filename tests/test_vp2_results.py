@@ -183,7 +183,7 @@ def test_the_table_gives_median_seconds_per_episode_and_planning_call_from_the_r
     assert text.splitlines()[-1] == "clocks pooled over processors (episodes): m AMD EPYC 1, unnamed 2"
 
 
-def test_by_instance_counts_each_instance_and_pairs_the_first_two_files_episode_by_episode(tmp_path):
+def test_by_instance_counts_each_instance_and_pairs_every_two_columns_the_oracles_among_them(tmp_path):
     a, b = "vp2/RoboDesk-PushBlue-v1", "vp2/RobosuitePush-v1"
     # instance 0: m solves A seeds 1, 2 and B seed 1; n solves A seed 1 -> only m 2, only n 0
     # instance 1: m solves nothing; n solves B seed 2 -> only m 0, only n 1
@@ -204,10 +204,13 @@ def test_by_instance_counts_each_instance_and_pairs_the_first_two_files_episode_
     assert rows[3] == "| 1 | 0/2 | 1/2 (RobosuitePush 1) | 0 / 1 | 4/4 (PushBlue 2, RobosuitePush 2) |"
     assert rows[4].startswith("| all | 3/6 (PushBlue 2, RobosuitePush 1) | 2/6 (PushBlue 1, RobosuitePush 1) | 2 / 1 |")
     # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped); m solves more seeds
-    # of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out
-    assert rows[-3:] == ["| pair | episodes both ran | solved by only one | McNemar's exact p | task instances ahead "
+    # of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out. The oracle, given only to
+    # normalize by, is paired too: it solves every episode, so it is ahead wherever m or n missed a seed
+    assert rows[-5:] == ["| pair | episodes both ran | solved by only one | McNemar's exact p | task instances ahead "
                          "| sign test p |", "|---|---|---|---|---|---|",
-                         "| m / n | 6 | 2 / 1 | 1.0000 | 2 / 1 | 1.0000 |"]
+                         "| m / n | 6 | 2 / 1 | 1.0000 | 2 / 1 | 1.0000 |",
+                         "| m / oracle | 6 | 0 / 3 | 0.2500 | 0 / 3 | 0.2500 |",
+                         "| n / oracle | 6 | 0 / 4 | 0.1250 | 0 / 3 | 0.2500 |"]
 
 
 def test_by_instance_pairs_every_two_runs_in_the_order_given(tmp_path):

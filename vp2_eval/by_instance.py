@@ -67,7 +67,7 @@ def shown_p(p: float) -> str:
 def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: list[dict] | None = None) -> str:
     """One row per instance: each run's solved episodes by task; with two or more runs, the episodes only the first
     or only the second solved; the oracle's last. A last row sums the instances; a table under it pairs every two
-    runs."""
+    columns, the oracle's among them."""
     columns = dict(runs) | ({"oracle": oracle} if oracle is not None else {})
     names = list(runs)
     pair = names[:2] if len(names) >= 2 else []
@@ -90,8 +90,8 @@ def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: 
                                          for n, rs in columns.items()}))
     lines.append(row("all", columns))
     lines += ["", "solved/episodes run per instance, and the solved ones by task"]
-    if pair:
-        lines += ["", pairs_markdown(runs)]
+    if len(columns) >= 2:
+        lines += ["", pairs_markdown(columns)]
     return "\n".join(lines)
 
 

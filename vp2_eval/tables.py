@@ -36,8 +36,8 @@ class TableConfig:
                 "whose oracle rate is too small to divide by"})
     by_instance: bool = field(default=False, metadata={
         "help": "also write by_instance.md: episodes solved per instance and task, and every two results files "
-                "paired episode by episode (solved by only one of them, McNemar's exact test) and task instance by "
-                "task instance (which solved more of its seeds, a sign test)"})
+                "(the --normalize-by oracle's too) paired episode by episode (solved by only one of them, McNemar's "
+                "exact test) and task instance by task instance (which solved more of its seeds, a sign test)"})
     resamples: int = field(default=2000, metadata={
         "help": "bootstrap resamples of each task's instances for the normalized aggregate's 95%% interval "
                 "(0: no interval)"})
