@@ -248,6 +248,20 @@ def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
         assert printed in flat, f"CAMPAIGN.md's {shown} output is not {printed}"
 
 
+def test_the_campaign_flow_and_discrete_timings_are_what_the_records_say():
+    """CAMPAIGN.md's flow and discrete rows (precision, minutes, planning calls per task) are pasted from
+    benchmarks/campaign_timings.py, so each instance's timings are its records', not retyped."""
+    campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
+    start = campaign.index("## The flow and discrete conditions")
+    section = campaign[start:].split("\n## ")[0]
+    command = re.search(r"`\.venv/bin/python benchmarks/campaign_timings\.py ([^`]+)`", section)
+    assert command, "CAMPAIGN.md's flow and discrete section no longer gives the command its rows come from"
+    script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/campaign_timings.py"),
+                             *command.group(1).split()], capture_output=True, text=True, check=True, cwd=ROOT)
+    table = [line for line in section.splitlines() if line.startswith("|")]
+    assert table == script.stdout.splitlines()
+
+
 def push_instances(*arguments: str) -> list[str]:
     script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/push_instances.py"), *arguments],
                             capture_output=True, text=True, check=True, cwd=ROOT)
