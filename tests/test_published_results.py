@@ -56,8 +56,8 @@ def table_commands(section: str) -> list[list[str]]:
     joined = re.sub(r"\\\n\s*", " ", section)
     blocks = re.findall(r"```bash\n(.*?)```", joined, re.DOTALL)
     lines = [line.split("  #")[0] for block in blocks for line in block.splitlines()]
-    prose = re.sub(r"```bash\n.*?```", "", joined, flags=re.DOTALL)
-    inline = [" ".join(code.split()) for code in re.findall(r"`([^`]*vp2-eval table\s[^`]+)`", prose)]
+    prose = " ".join(re.sub(r"```bash\n.*?```", "", joined, flags=re.DOTALL).split())  # a line may break anywhere
+    inline = re.findall(r"`([^`]*vp2-eval table\s[^`]+)`", prose)
     commands = [line for line in lines + inline if re.search(r"vp2-eval table\s", line)]
     return [[word for token in shlex.split(command.split("vp2-eval table", 1)[1]) for word in expand_braces(token)]
             for command in commands]
@@ -67,7 +67,8 @@ def test_every_table_command_of_the_readme_rebuilds_the_committed_tables(tmp_pat
     monkeypatch.chdir(ROOT)
     commands = table_commands(results_section())
     outs = [command[command.index("--out") + 1] for command in commands]
-    assert {"results/vp2_sampler", "results/vp2_sampler/five_tasks", "results", "results/main_job"} <= set(outs)
+    assert {"results/vp2_sampler", "results/vp2_sampler/five_tasks", "results/vp2_sampler/push",
+            "results/vp2_sampler/four_conditions", "results", "results/main_job"} <= set(outs)
     for number, (command, out) in enumerate(zip(commands, outs)):
         rebuilt = tmp_path / str(number)
         command[command.index("--out") + 1] = str(rebuilt)
