@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+from vp2_eval.by_instance import PAIRS_CAPTION
 from vp2_eval.results import PROTOCOL_VERSION, ResultsError, append_record, cpu_from_cpuinfo, read_records, repair_tail
 from vp2_eval.tables import TableConfig, build_table, write_table
 
@@ -206,7 +207,8 @@ def test_by_instance_counts_each_instance_and_pairs_every_two_columns_the_oracle
     # three discordant episodes, the rarer side 1: p = 2 * (C(3,0) + C(3,1)) / 2^3 = 1 (capped); m solves more seeds
     # of A's and B's instance 0, n of B's instance 1; A's instance 1 is a tie and left out. The oracle, given only to
     # normalize by, is paired too: it solves every episode, so it is ahead wherever m or n missed a seed
-    assert rows[-5:] == ["| pair | episodes both ran | solved by only one | McNemar's exact p | task instances ahead "
+    assert rows[-2:] == ["", PAIRS_CAPTION], "the pairs table says why a model can solve what the oracle does not"
+    assert rows[-7:-2] == ["| pair | episodes both ran | solved by only one | McNemar's exact p | task instances ahead "
                          "| sign test p |", "|---|---|---|---|---|---|",
                          "| m / n | 6 | 2 / 1 | 1.0000 | 2 / 1 | 1.0000 |",
                          "| m / oracle | 6 | 0 / 3 | 0.2500 | 0 / 3 | 0.2500 |",
@@ -221,7 +223,7 @@ def test_by_instance_pairs_every_two_runs_in_the_order_given(tmp_path):
     paths = tuple(write_jsonl(tmp_path / f"{name}.jsonl", rs) for name, rs in runs.items())
     write_table(TableConfig(results=paths, out=str(tmp_path / "t"), by_instance=True))
     rows = open(tmp_path / "t" / "by_instance.md").read().splitlines()
-    assert [row.split(" | ")[:3] for row in rows[-3:]] == [["| m / n", "2", "1 / 0"], ["| m / r", "2", "2 / 0"],
+    assert [row.split(" | ")[:3] for row in rows[-5:-2]] == [["| m / n", "2", "1 / 0"], ["| m / r", "2", "2 / 0"],
                                                            ["| n / r", "2", "1 / 0"]]
 
 

@@ -95,6 +95,12 @@ def by_instance_markdown(runs: dict[str, list[dict]], tasks: list[str], oracle: 
     return "\n".join(lines)
 
 
+# under the pairs table: why a model can solve episodes the simulator oracle does not (a reader asks)
+PAIRS_CAPTION = ("solved by only one: the episodes (task, instance, seed) exactly one of the pair solved; every planner "
+                 "here samples, the simulator oracle too (MPPI over sampled simulator rollouts), so a weaker one can "
+                 "solve an episode a stronger one's samples missed")
+
+
 def pairs_markdown(runs: dict[str, list[dict]]) -> str:
     """Every two runs paired: the episodes only one solved (McNemar's exact test) and the task instances where one
     solved more of the seeds both ran (the same fair coin, tossed once per task instance: a sign test)."""
@@ -107,4 +113,4 @@ def pairs_markdown(runs: dict[str, list[dict]]) -> str:
         by_episode, by_instance = mcnemar_exact_p(only_a, only_b), mcnemar_exact_p(ahead_a, ahead_b)
         lines.append(f"| {first} / {second} | {shared} | {only_a} / {only_b} | {shown_p(by_episode)} "
                      f"| {ahead_a} / {ahead_b} | {shown_p(by_instance)} |")
-    return "\n".join(lines)
+    return "\n".join(lines + ["", PAIRS_CAPTION])
