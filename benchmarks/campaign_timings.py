@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from sim_envs.cli import int_or_range
+from sim_envs.cli import expand_ranges, int_or_range
 from vp2_eval.results import read_records
 
 # the table's call columns: heading, and the suite's tasks that share it (the three buttons plan alike)
@@ -46,7 +46,7 @@ def main() -> None:
     args = parser.parse_args()
     runs = [read_records(path) for path in args.results]
     names = " / ".join(run[0]["model"] if run else path for run, path in zip(runs, args.results))
-    wanted = [i for entry in args.instances for i in (entry if isinstance(entry, range) else (entry,))]
+    wanted = list(expand_ranges(args.instances))
     print(f"| instance | precision | minutes ({names}) | "
           + " | ".join(f"{heading} call s" for heading, _ in TASK_GROUPS) + " |")
     print("|---" * (3 + len(TASK_GROUPS)) + "|")

@@ -23,7 +23,7 @@ import sim_envs
 import numpy as np
 
 from data_gen.task_sets import TaskInstance, load_task_file
-from sim_envs.cli import int_or_range
+from sim_envs.cli import expand_ranges, int_or_range
 from sim_envs.robosuite_push import SUCCESS_DISTANCE_M
 from vp2_eval.results import read_records
 from vp2_eval.suites import DEFAULT_TASKS_DIR, task_file
@@ -151,7 +151,7 @@ def main() -> None:
     parser.add_argument("--results-dir", default="results", help="where the MODELS' record files are")
     parser.add_argument("--tasks-dir", default=DEFAULT_TASKS_DIR)
     args = parser.parse_args()
-    wanted = [i for entry in args.instances for i in (entry if isinstance(entry, range) else (entry,))]
+    wanted = list(expand_ranges(args.instances))
     all_instances = load_task_file(task_file(TASK, args.tasks_dir))
     unknown = [i for i in wanted if not 0 <= i < len(all_instances)]
     if unknown:

@@ -145,6 +145,11 @@ def int_or_range(text: str) -> int | range:
     return range(low_value, high_value + 1)
 
 
+def expand_ranges(values: list) -> tuple:
+    """``[0, range(3, 6)]`` -> ``(0, 3, 4, 5)``: what ``int_or_range`` options mean, in the order given."""
+    return tuple(item for entry in values for item in (entry if isinstance(entry, range) else (entry,)))
+
+
 def config_from_arguments(config_type, args: argparse.Namespace):
     values = {}
     for f in fields(config_type):
@@ -152,7 +157,7 @@ def config_from_arguments(config_type, args: argparse.Namespace):
         if value is None and f.metadata.get("repeat"):
             continue  # the option was not given: the field's default
         if isinstance(value, list):
-            value = tuple(item for entry in value for item in (entry if isinstance(entry, range) else (entry,)))
+            value = expand_ranges(value)
         values[f.name] = value
     return config_type(**values)
 
