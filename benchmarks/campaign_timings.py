@@ -1,9 +1,9 @@
-"""How long each task instance of a campaign took, read from its episode records: per instance the precision the models
-planned in, each results file's minutes of episodes (their ``episode_seconds`` summed: the wall time of a file's
-instance when it runs alone, not counting set-up), and per task the range of its planning calls over all the files.
-The rows of ``results/vp2_sampler/CAMPAIGN.md``'s flow and discrete table; a test holds them to this script's, so the
-timings there are the records', not retyped. The records do not name the machine (their ``cpu`` is the vendor's
-model name, one for every EPYC): CAMPAIGN.md says which instances ran where.
+"""How long each task instance of a campaign took, read from its episode records: per instance the processor and the
+precision the models planned on and in, each results file's minutes of episodes (their ``episode_seconds`` summed: the
+wall time of a file's instance when it runs alone, not counting set-up), and per task the range of its planning calls
+over all the files. The rows of ``results/vp2_sampler/CAMPAIGN.md``'s flow and discrete table; a test holds them to
+this script's, so the timings there are the records', not retyped. Records from before 2026-12-20 name the processor
+without its family and model ("AMD EPYC" for three generations): CAMPAIGN.md says which those were.
 
     .venv/bin/python benchmarks/campaign_timings.py results/vp2_sampler/optical_flow.jsonl \\
         results/vp2_sampler/adaworld_discrete.jsonl --instances 0-13
@@ -26,16 +26,17 @@ def seconds_range(values: list[float]) -> str:
 
 
 def instance_row(instance: int, runs: list[list[dict]]) -> str:
-    """One markdown row: the instance, its precisions, each run's minutes, each task group's call range."""
+    """One markdown row: the instance, its processors and precisions, each run's minutes, each task group's calls."""
     episodes = [[r for r in run if r["instance"] == instance] for run in runs]
     if not all(episodes):
         raise SystemExit(f"instance {instance}: a results file has no episode of it")
+    processors = sorted({r.get("cpu", "unnamed") for run in episodes for r in run})
     precisions = sorted({r["precision"] for run in episodes for r in run})
     minutes = " / ".join(f"{sum(r['episode_seconds'] for r in run) / 60:.0f}" for run in episodes)
     calls = [seconds_range([r["planning_call_seconds"] for run in episodes for r in run
                             if r["task"] in tasks and r.get("planning_call_seconds")])
              for _, tasks in TASK_GROUPS]
-    return f"| {instance} | {', '.join(precisions)} | {minutes} | " + " | ".join(calls) + " |"
+    return f"| {instance} | {'; '.join(processors)} | {', '.join(precisions)} | {minutes} | " + " | ".join(calls) + " |"
 
 
 def main() -> None:
@@ -47,9 +48,9 @@ def main() -> None:
     runs = [read_records(path) for path in args.results]
     names = " / ".join(run[0]["model"] if run else path for run, path in zip(runs, args.results))
     wanted = list(expand_ranges(args.instances))
-    print(f"| instance | precision | minutes ({names}) | "
+    print(f"| instance | processor | precision | minutes ({names}) | "
           + " | ".join(f"{heading} call s" for heading, _ in TASK_GROUPS) + " |")
-    print("|---" * (3 + len(TASK_GROUPS)) + "|")
+    print("|---" * (4 + len(TASK_GROUPS)) + "|")
     for instance in wanted:
         print(instance_row(instance, runs))
 

@@ -255,7 +255,7 @@ def test_the_campaign_flow_and_discrete_timings_are_what_the_records_say():
     campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
     start = campaign.index("## The flow and discrete conditions")
     section = campaign[start:].split("\n## ")[0]
-    command = re.search(r"`\.venv/bin/python benchmarks/campaign_timings\.py ([^`]+)`", section)
+    command = re.search(r"`\.venv/bin/python benchmarks/campaign_timings\.py ([^`]+)`", " ".join(section.split()))
     assert command, "CAMPAIGN.md's flow and discrete section no longer gives the command its rows come from"
     script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/campaign_timings.py"),
                              *command.group(1).split()], capture_output=True, text=True, check=True, cwd=ROOT)
