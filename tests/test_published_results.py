@@ -232,41 +232,42 @@ def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
     """CAMPAIGN.md's push rows (objects, reach, seeds solved, objects knocked off), its reach check and its
     nearer / farther table are pasted from benchmarks/push_instances.py: a re-run record or a retyped number would
     otherwise go unnoticed (a miscounted group once did)."""
-    campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
-    start = campaign.index("## The push past instance 29")
-    section = campaign[start:campaign.index("\n## ", start)]
+    section = campaign_section("## The push past instance 29")
     rows = re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE)
     instances = [row.split("|")[1].strip() for row in rows]
     assert instances, "CAMPAIGN.md's push section no longer has its one-row-per-instance table"
     flat = " ".join(section.split())
     assert f"push_instances.py --instances {instances[0]}-{instances[-1]}`" in flat, "the rows' command names them"
-    for committed, computed in zip(rows, push_instances("--instances", *instances), strict=True):
+    for committed, computed in zip(rows, benchmark_lines("push_instances.py", "--instances", *instances), strict=True):
         assert committed == computed
     for shown in ("--moves", "--reach"):
         command = re.search(rf"push_instances.py\s+(--instances\s+[\d-]+\s+{shown})`", section)
         assert command, f"CAMPAIGN.md's push section no longer gives its {shown} command"
-        printed = " ".join(" ".join(push_instances(*command.group(1).split())).split())
+        printed = " ".join(" ".join(benchmark_lines("push_instances.py", *command.group(1).split())).split())
         assert printed in flat, f"CAMPAIGN.md's {shown} output is not {printed}"
 
 
 def test_the_campaign_flow_and_discrete_timings_are_what_the_records_say():
     """CAMPAIGN.md's flow and discrete rows (precision, minutes, planning calls per task) are pasted from
     benchmarks/campaign_timings.py, so each instance's timings are its records', not retyped."""
-    campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
-    start = campaign.index("## The flow and discrete conditions")
-    section = campaign[start:].split("\n## ")[0]
+    section = campaign_section("## The flow and discrete conditions")
     command = re.search(r"`\.venv/bin/python benchmarks/campaign_timings\.py ([^`]+)`", " ".join(section.split()))
     assert command, "CAMPAIGN.md's flow and discrete section no longer gives the command its rows come from"
-    script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/campaign_timings.py"),
-                             *command.group(1).split()], capture_output=True, text=True, check=True, cwd=ROOT)
     table = [line for line in section.splitlines() if line.startswith("|")]
-    assert table == script.stdout.splitlines()
+    assert table == benchmark_lines("campaign_timings.py", *command.group(1).split())
 
 
-def push_instances(*arguments: str) -> list[str]:
-    script = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks/push_instances.py"), *arguments],
-                            capture_output=True, text=True, check=True, cwd=ROOT)
-    return script.stdout.splitlines()
+def campaign_section(heading: str) -> str:
+    """CAMPAIGN.md from a section's heading to the next one (or the end)."""
+    campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
+    return campaign[campaign.index(heading):].split("\n## ")[0]
+
+
+def benchmark_lines(script: str, *arguments: str) -> list[str]:
+    """What a script under benchmarks/ prints, line by line: CAMPAIGN.md's rows are pasted from it."""
+    run = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", script), *arguments],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    return run.stdout.splitlines()
 
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
