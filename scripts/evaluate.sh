@@ -5,7 +5,7 @@
 # table.md/csv, eval_info.json, success.png and report.html beside the results). Every run resumes: stop it at any
 # moment and run the same command again.
 #
-#   bash scripts/evaluate.sh            the main job's subset (SUBSET below), ~1 hour on 2 cores
+#   bash scripts/evaluate.sh            the main job's subset (SUBSET below), 10-22 minutes on 2 cores (README)
 #   FULL=1 bash scripts/evaluate.sh     the full protocol: every instance, seeds 1-4 (days on 2 cores; see README)
 set -euo pipefail
 cd "$(dirname "$0")/.."
