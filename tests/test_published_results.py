@@ -233,7 +233,7 @@ def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
     nearer / farther table are pasted from benchmarks/push_instances.py: a re-run record or a retyped number would
     otherwise go unnoticed (a miscounted group once did)."""
     section = campaign_section("## The push past instance 29")
-    rows = re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE)
+    rows = instance_rows(section)
     instances = [row.split("|")[1].strip() for row in rows]
     assert instances, "CAMPAIGN.md's push section no longer has its one-row-per-instance table"
     flat = " ".join(section.split())
@@ -262,7 +262,7 @@ def test_the_readme_minutes_an_instance_of_flow_and_discrete_are_the_campaign_ro
     about the larger of its two conditions' minutes, and a slower instance must widen the range the README gives."""
     section = campaign_section("## The flow and discrete conditions")
     larger = {}
-    for row in re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE):
+    for row in instance_rows(section):
         precision, minutes = (cell.strip() for cell in row.split("|")[3:5])
         larger.setdefault(precision, []).append(max(int(m) for m in minutes.split(" / ")))
     prose = results_prose()
@@ -276,6 +276,11 @@ def campaign_section(heading: str) -> str:
     """CAMPAIGN.md from a section's heading to the next one (or the end)."""
     campaign = open(os.path.join(ROOT, "results/vp2_sampler/CAMPAIGN.md")).read()
     return campaign[campaign.index(heading):].split("\n## ")[0]
+
+
+def instance_rows(section: str) -> list[str]:
+    """A CAMPAIGN.md section's table rows that start with an instance number (not its header or rule)."""
+    return re.findall(r"^\| \d+ \|.*\|$", section, flags=re.MULTILINE)
 
 
 def benchmark_lines(script: str, *arguments: str) -> list[str]:
