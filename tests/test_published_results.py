@@ -290,6 +290,8 @@ def benchmark_lines(script: str, *arguments: str) -> list[str]:
     return run.stdout.splitlines()
 
 
+NUMBER_WORDS = ("no", "one", "two", "three", "four", "five", "six")
+
 # the results prose's short names for tasks, in its solved-by-task parentheses
 PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
                "green": "vp2/RoboDesk-PushGreen-v1", "red": "vp2/RoboDesk-PushRed-v1",
@@ -300,12 +302,16 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
     prose = results_prose()
     solved = r"(\d+) \(([a-z\d, ]+)\)"
     found = re.search(rf"the flow condition solves {solved}, AdaWorld {solved}, the discrete one {solved} and the twin "
-                      rf"{solved}, the oracle (\d+); normalized over the \w+ tasks the oracle solves there, ([\d.]+), "
+                      rf"{solved}, the oracle (\d+); normalized over the (\w+) tasks the oracle solves there, ([\d.]+), "
                       r"([\d.]+), ([\d.]+) and ([\d.]+) \(95% intervals ([\d.-]+), ([\d.-]+), ([\d.-]+) and ([\d.-]+):"
                       r".*?flow minus AdaWorld (-?[\d.]+), (-?[\d.]+) to (-?[\d.]+)\)", prose)
     assert found, "the README's four-conditions paragraph no longer reads the way this test parses it"
     values = found.groups()
+    tasks_word = values[9]
+    values = values[:9] + values[10:]
     table = committed_table("results/vp2_sampler/four_conditions")
+    oracle_solves = [task for task, t in table["models"]["simulator"]["tasks"].items() if t["success_pct"] > 0]
+    assert tasks_word == NUMBER_WORDS[len(oracle_solves)], f"README: the oracle solves {len(oracle_solves)} tasks"
     models = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
     for n, model in enumerate(models):
         total, by_task = values[2 * n: 2 * n + 2]
@@ -320,6 +326,22 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
     difference = table["aggregate_difference"]
     assert difference["models"] == ["optical-flow", "adaworld"]
     assert values[17:] == tuple(f"{v:.2f}" for v in (difference["difference"], *difference["interval"]))
+
+
+def test_the_readme_four_conditions_aggregates_without_the_thinnest_task_are_the_committed_table():
+    """Where the oracle solves a task only a few times, one episode there swings a normalized aggregate: the README
+    gives the four aggregates without that task too, and they are the committed table's ratios without it."""
+    found = re.search(r"without the (\w+) \w+ the four would be (\d+\.\d+), (\d+\.\d+), (\d+\.\d+) and (\d+\.\d+)",
+                      results_prose())
+    assert found, "the README no longer gives the four-conditions aggregates without the task the oracle rarely solves"
+    left_out = PROSE_TASKS[found.group(1)]
+    table = committed_table("results/vp2_sampler/four_conditions")
+    oracle = table["models"]["simulator"]["tasks"]
+    kept = [task for task, t in oracle.items() if t["success_pct"] > 0 and task != left_out]
+    for written, model in zip(found.groups()[1:], ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")):
+        tasks = table["models"][model]["tasks"]
+        ratios = [100 * tasks[task]["success_pct"] / oracle[task]["success_pct"] for task in kept]
+        assert written == f"{sum(ratios) / len(ratios):.2f}", f"README: {model} without {left_out} {written}"
 
 
 def test_the_readme_four_conditions_pairings_are_the_committed_by_instance_md():
