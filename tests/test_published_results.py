@@ -291,6 +291,8 @@ def benchmark_lines(script: str, *arguments: str) -> list[str]:
 
 
 NUMBER_WORDS = ("no", "one", "two", "three", "four", "five", "six")
+# the README's four-conditions paragraph names its models in this order
+FOUR_CONDITIONS = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
 
 # the results prose's short names for tasks, in its solved-by-task parentheses
 PROSE_TASKS = {"push": "vp2/RobosuitePush-v1", "slide": "vp2/RoboDesk-OpenSlide-v1", "blue": "vp2/RoboDesk-PushBlue-v1",
@@ -302,18 +304,16 @@ def test_the_readme_four_conditions_counts_and_aggregates_are_the_committed_tabl
     prose = results_prose()
     solved = r"(\d+) \(([a-z\d, ]+)\)"
     found = re.search(rf"the flow condition solves {solved}, AdaWorld {solved}, the discrete one {solved} and the twin "
-                      rf"{solved}, the oracle (\d+); normalized over the (\w+) tasks the oracle solves there, ([\d.]+), "
+                      rf"{solved}, the oracle (\d+); normalized over the \w+ tasks the oracle solves there, ([\d.]+), "
                       r"([\d.]+), ([\d.]+) and ([\d.]+) \(95% intervals ([\d.-]+), ([\d.-]+), ([\d.-]+) and ([\d.-]+):"
                       r".*?flow minus AdaWorld (-?[\d.]+), (-?[\d.]+) to (-?[\d.]+)\)", prose)
     assert found, "the README's four-conditions paragraph no longer reads the way this test parses it"
     values = found.groups()
-    tasks_word = values[9]
-    values = values[:9] + values[10:]
     table = committed_table("results/vp2_sampler/four_conditions")
     oracle_solves = [task for task, t in table["models"]["simulator"]["tasks"].items() if t["success_pct"] > 0]
+    tasks_word = re.search(r"normalized over the (\w+) tasks the oracle solves there", prose).group(1)
     assert tasks_word == NUMBER_WORDS[len(oracle_solves)], f"README: the oracle solves {len(oracle_solves)} tasks"
-    models = ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")
-    for n, model in enumerate(models):
+    for n, model in enumerate(FOUR_CONDITIONS):
         total, by_task = values[2 * n: 2 * n + 2]
         by_id = solved_by_task(table, model)
         counts = {name: by_id[task] for name, task in PROSE_TASKS.items()}
@@ -338,7 +338,7 @@ def test_the_readme_four_conditions_aggregates_without_the_thinnest_task_are_the
     table = committed_table("results/vp2_sampler/four_conditions")
     oracle = table["models"]["simulator"]["tasks"]
     kept = [task for task, t in oracle.items() if t["success_pct"] > 0 and task != left_out]
-    for written, model in zip(found.groups()[1:], ("optical-flow", "adaworld", "adaworld-discrete", "action-agnostic")):
+    for written, model in zip(found.groups()[1:], FOUR_CONDITIONS, strict=True):
         tasks = table["models"][model]["tasks"]
         ratios = [100 * tasks[task]["success_pct"] / oracle[task]["success_pct"] for task in kept]
         assert written == f"{sum(ratios) / len(ratios):.2f}", f"README: {model} without {left_out} {written}"
