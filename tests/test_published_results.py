@@ -8,11 +8,13 @@ import re
 import shlex
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 
 from data_gen.task_sets import load_task_file
 from vp2_eval.cli import main
+from vp2_eval.tables import normalized_aggregate
 from vp2_eval.suites import task_file
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -336,12 +338,14 @@ def test_the_readme_four_conditions_aggregates_without_the_thinnest_task_are_the
     assert found, "the README no longer gives the four-conditions aggregates without the task the oracle rarely solves"
     left_out = PROSE_TASKS[found.group(1)]
     table = committed_table("results/vp2_sampler/four_conditions")
-    oracle = table["models"]["simulator"]["tasks"]
-    kept = [task for task, t in oracle.items() if t["success_pct"] > 0 and task != left_out]
+
+    def stats(model: str) -> dict[str, SimpleNamespace]:
+        """A model's committed per-task figures, as the TaskStats fields normalized_aggregate reads."""
+        return {task: SimpleNamespace(**t) for task, t in table["models"][model]["tasks"].items() if task != left_out}
+
     for written, model in zip(found.groups()[1:], FOUR_CONDITIONS, strict=True):
-        tasks = table["models"][model]["tasks"]
-        ratios = [100 * tasks[task]["success_pct"] / oracle[task]["success_pct"] for task in kept]
-        assert written == f"{sum(ratios) / len(ratios):.2f}", f"README: {model} without {left_out} {written}"
+        aggregate = normalized_aggregate(stats(model), stats("simulator"))
+        assert written == f"{aggregate:.2f}", f"README: {model} without {left_out} {written}"
 
 
 def test_the_readme_four_conditions_pairings_are_the_committed_by_instance_md():
