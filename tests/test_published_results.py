@@ -260,16 +260,19 @@ def test_the_campaign_flow_and_discrete_timings_are_what_the_records_say():
 
 
 def test_the_readme_minutes_an_instance_of_flow_and_discrete_are_the_campaign_rows():
-    """The README sums CAMPAIGN.md's flow and discrete rows as a range of minutes per precision: each instance took
-    about the larger of its two conditions' minutes, and a slower instance must widen the range the README gives."""
+    """The README sums CAMPAIGN.md's flow and discrete rows as a range of minutes per precision, the push-only
+    instances past 29 apart: each instance took about the larger of its two conditions' minutes, and a slower instance
+    must widen the range the README gives."""
     section = campaign_section("## The flow and discrete conditions")
     larger = {}
     for row in instance_rows(section):
-        precision, minutes = (cell.strip() for cell in row.split("|")[3:5])
-        larger.setdefault(precision, []).append(max(int(m) for m in minutes.split(" / ")))
+        precision, minutes, _, slide_calls = (cell.strip() for cell in row.split("|")[3:7])
+        push_only = slide_calls == "-"
+        larger.setdefault((precision, push_only), []).append(max(int(m) for m in minutes.split(" / ")))
     prose = results_prose()
-    for precision, minutes in larger.items():
-        written = re.search(rf"side by side, .*?(\d+)-(\d+)(?: minutes an instance)? in {precision}\b", prose)
+    for (precision, push_only), minutes in larger.items():
+        where = "only the push has instances, " if push_only else "side by side, .*?"
+        written = re.search(rf"{where}(\d+)-(\d+)(?: minutes an instance)? in {precision}\b", prose)
         assert written, f"the README no longer gives the flow and discrete minutes an instance in {precision}"
         assert written.groups() == (str(min(minutes)), str(max(minutes))), f"README: {precision} {written.group(0)}"
 
