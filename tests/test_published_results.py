@@ -272,9 +272,10 @@ def test_the_readme_minutes_an_instance_of_flow_and_discrete_are_the_campaign_ro
     prose = results_prose()
     for (precision, push_only), minutes in larger.items():
         where = "only the push has instances, " if push_only else "side by side, .*?"
-        written = re.search(rf"{where}(\d+)-(\d+)(?: minutes an instance)? in {precision}\b", prose)
+        written = re.search(rf"{where}(\d+(?:-\d+)?)(?: minutes an instance)? in {precision}\b", prose)
         assert written, f"the README no longer gives the flow and discrete minutes an instance in {precision}"
-        assert written.groups() == (str(min(minutes)), str(max(minutes))), f"README: {precision} {written.group(0)}"
+        span = f"{min(minutes)}-{max(minutes)}" if min(minutes) != max(minutes) else str(min(minutes))
+        assert written.group(1) == span, f"README: {precision} {written.group(0)}"
 
 
 def campaign_section(heading: str) -> str:
