@@ -273,7 +273,8 @@ def test_the_readme_minutes_an_instance_of_flow_and_discrete_are_the_campaign_ro
     for (precision, push_only), minutes in larger.items():
         where = "only the push has instances, " if push_only else "side by side, .*?"
         written = re.search(rf"{where}(\d+(?:-\d+)?)(?: minutes an instance)? in {precision}\b", prose)
-        assert written, f"the README no longer gives the flow and discrete minutes an instance in {precision}"
+        scope = "a push-only instance" if push_only else "an instance"
+        assert written, f"the README no longer gives the flow and discrete minutes {scope} in {precision}"
         span = f"{min(minutes)}-{max(minutes)}" if min(minutes) != max(minutes) else str(min(minutes))
         assert written.group(1) == span, f"README: {precision} {written.group(0)}"
 
