@@ -353,6 +353,26 @@ def test_the_readme_four_conditions_aggregates_without_the_thinnest_task_are_the
         assert written == f"{aggregate:.2f}", f"README: {model} without {left_out} {written}"
 
 
+def test_the_readme_four_conditions_ranking_is_what_their_pairings_say():
+    """The README reads the pairings as a ranking: flow and AdaWorld not told apart (exact McNemar p at least 0.05 by
+    episode), each ahead of the discrete condition and the twin (p below 0.05, and more episodes only it solved). More
+    instances can overturn that, and then the sentence must change."""
+    from vp2_eval.by_instance import mcnemar_exact_p
+
+    found = re.search(r"flow and AdaWorld are not told apart \(p = ([\d.]+) by episode\) and each beats the discrete "
+                      r"condition and the twin", results_prose())
+    assert found, "the README no longer ranks the four conditions in the sentence this test reads"
+    folder = "results/vp2_sampler/four_conditions"
+    _, only_flow, only_adaworld, *_ = committed_pair(folder, "optical-flow", "adaworld")
+    assert_p_as_written(found.group(1), only_flow, only_adaworld)
+    assert mcnemar_exact_p(int(only_flow), int(only_adaworld)) >= 0.05
+    for first in ("optical-flow", "adaworld"):
+        for second in ("adaworld-discrete", "action-agnostic"):
+            _, only_first, only_second, *_ = committed_pair(folder, first, second)
+            assert int(only_first) > int(only_second), f"{first} / {second}: {only_first} / {only_second}"
+            assert mcnemar_exact_p(int(only_first), int(only_second)) < 0.05, f"{first} / {second}"
+
+
 def test_the_readme_four_conditions_pairings_are_the_committed_by_instance_md():
     """Five pairs, by episode (McNemar) and by task instance (sign test), each typed by hand from the pairs table."""
     prose = results_prose()
