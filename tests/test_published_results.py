@@ -366,8 +366,8 @@ def test_the_readme_four_conditions_ranking_is_what_their_pairings_say():
     _, only_flow, only_adaworld, *_ = committed_pair(folder, "optical-flow", "adaworld")
     assert_p_as_written(found.group(1), only_flow, only_adaworld)
     assert mcnemar_exact_p(int(only_flow), int(only_adaworld)) >= 0.05
-    for first in ("optical-flow", "adaworld"):
-        for second in ("adaworld-discrete", "action-agnostic"):
+    for first in FOUR_CONDITIONS[:2]:  # flow and AdaWorld, each against the discrete condition and the twin
+        for second in FOUR_CONDITIONS[2:]:
             _, only_first, only_second, *_ = committed_pair(folder, first, second)
             assert int(only_first) > int(only_second), f"{first} / {second}: {only_first} / {only_second}"
             assert mcnemar_exact_p(int(only_first), int(only_second)) < 0.05, f"{first} / {second}"
