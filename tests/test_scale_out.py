@@ -75,9 +75,12 @@ def _identical_clips(path: str, demos: int = 4) -> str:
 
 
 def _torchrun(processes: int, arguments: list[str]) -> None:
-    command = [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", str(processes),
-               "--master-port", str(29500 + os.getpid() % 1000), "-m", "adaworld_robot.train", *arguments]
-    subprocess.run(command, check=True, capture_output=True, env={**os.environ, "OMP_NUM_THREADS": "1"}, timeout=300)
+    """--standalone lets torchrun bind a free port itself: a fixed one can be taken on a shared CI machine."""
+    command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", str(processes),
+               "-m", "adaworld_robot.train", *arguments]
+    done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"},
+                          timeout=300)
+    assert done.returncode == 0, f"torchrun exited {done.returncode}:\n{done.stderr[-4000:]}"
 
 
 def _losses(run_dir: str) -> list[float]:
