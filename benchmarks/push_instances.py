@@ -33,7 +33,9 @@ OFF_THE_TABLE_M = 1.0  # a final score past this means an object fell: no push l
 UNCHANGED_M = 0.01  # a final score within this of the start's counts as leaving the objects where they were
 # CAMPAIGN.md's columns: (heading, model name in the records, the records' file under results/)
 MODELS = (("oracle", "simulator", "vp2_sampler/oracle.jsonl"), ("AdaWorld", "adaworld", "vp2_sampler/adaworld.jsonl"),
-          ("twin", "action-agnostic", "vp2_sampler/action_agnostic.jsonl"), ("random", "random", "random.jsonl"))
+          ("twin", "action-agnostic", "vp2_sampler/action_agnostic.jsonl"),
+          ("flow", "optical-flow", "vp2_sampler/optical_flow.jsonl"),
+          ("discrete", "adaworld-discrete", "vp2_sampler/adaworld_discrete.jsonl"), ("random", "random", "random.jsonl"))
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REBUILT_FILES = ("table.md", "table.csv", "eval_info.json", "by_instance.md")
 # the README's names for the table's models and tasks
 MODELS = {"random": "random", "simulator oracle": "simulator", "action-agnostic twin": "action-agnostic",
-          "AdaWorld": "adaworld"}
+          "AdaWorld": "adaworld", "optical-flow condition": "optical-flow", "discrete condition": "adaworld-discrete"}
 TASKS = {"Robosuite push": "vp2/RobosuitePush-v1", "Open slide": "vp2/RoboDesk-OpenSlide-v1",
          "Blue button": "vp2/RoboDesk-PushBlue-v1", "Green button": "vp2/RoboDesk-PushGreen-v1",
          "Red button": "vp2/RoboDesk-PushRed-v1", "Upright block": "vp2/RoboDesk-UprightBlockOffTable-v1"}
@@ -116,7 +116,7 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
     assert len(section_tables) == len(README_TABLES)
     for rows, sources in zip(section_tables, README_TABLES):
         tables = {column: committed_table(folder) for column, folder in sources.items()}
-        checked = 0
+        checked = []
         for row in rows:
             label = row["model"].split(" (")[0]
             if label not in MODELS:
@@ -138,8 +138,8 @@ def test_the_readme_results_tables_carry_the_numbers_of_the_committed_tables():
                     assert value.replace("**", "") == cell(table, model, "aggregate"), f"README {label} {column}"
                 elif column in tables:
                     assert value == cell(tables[column], model, "aggregate"), f"README {label} {column}: {value}"
-            checked += 1
-        assert checked == len(MODELS)
+            checked.append(model)
+        assert sorted(checked) == sorted(tables["out"]["models"]), f"README table from {sources['out']}: a row a model"
 
 
 def solved_by_task(table: dict, model: str) -> dict[str, int]:
@@ -208,18 +208,20 @@ def test_the_readme_counts_of_solved_episodes_and_their_pairing_are_the_committe
 
 
 def test_the_readme_push_counts_are_the_committed_push_table():
-    """The push's own table, the two learned models paired on the paper's headline task alone: its counts, like the
-    main table's, are typed by hand."""
+    """The push's own table, the learned models paired on the paper's headline task alone: its counts, like the main
+    table's, are typed by hand."""
     prose = results_prose()
     found = re.search(r"over its instances 0-(\d+) \((\d+) episodes a model\) the oracle solves (\d+) \(([\d.]+) %\), "
-                      r"AdaWorld (\d+) \(([\d.]+) %\), the twin (\d+) \(([\d.]+) %\), uniform random actions (\d+) "
+                      r"AdaWorld (\d+) \(([\d.]+) %\), the twin (\d+) \(([\d.]+) %\), the flow condition (\d+) "
+                      r"\(([\d.]+) %\), the discrete condition (\d+) \(([\d.]+) %\), uniform random actions (\d+) "
                       r"\(([\d.]+) %\); paired by episode AdaWorld alone solves (\d+) and the twin alone (\d+) \(exact "
                       r"McNemar p = ([\d.]+)\)", prose)
     assert found, "the README's push paragraph no longer gives its counts in the sentence this test reads"
     last, episodes, *counts, only_adaworld, only_twin, p = found.groups()
     table = committed_table("results/vp2_sampler/push")
     assert table["instances"] == list(range(int(last) + 1)), f"README: push instances 0-{last}"
-    for n, model in enumerate(("simulator", "adaworld", "action-agnostic", "random")):
+    in_the_sentence = ("simulator", "adaworld", "action-agnostic", "optical-flow", "adaworld-discrete", "random")
+    for n, model in enumerate(in_the_sentence):
         count, percent = counts[2 * n: 2 * n + 2]
         assert (int(count), int(episodes)) == solved_episodes(table, model), f"README: {model} solves {count}"
         push = table["models"][model]["tasks"]["vp2/RobosuitePush-v1"]
@@ -228,6 +230,23 @@ def test_the_readme_push_counts_are_the_committed_push_table():
     assert (only_adaworld, only_twin) == paired, f"README pairs the push {only_adaworld} / {only_twin}"
     assert_p_as_written(p, only_adaworld, only_twin)
     assert_sign_test_as_written(prose[found.end():], "results/vp2_sampler/push")
+
+
+def test_the_readme_push_pairings_of_flow_and_discrete_are_the_committed_push_table():
+    prose = results_prose()
+    found = re.search(r"flow is level with the twin on the push \(flow alone solves (\d+), the twin alone (\d+), "
+                      r"p = ([\d.]+)\) and ahead of AdaWorld but not significantly \((\d+) / (\d+), p = ([\d.]+)\), "
+                      r"while the discrete condition falls behind flow \((\d+) / (\d+), p = ([\d.]+)\) and the twin "
+                      r"\((\d+) / (\d+), p = ([\d.]+);", prose)
+    assert found, "the README's push paragraph no longer pairs flow and discrete in the sentence this test reads"
+    # by_instance.md names each pair once, in the table's file order; the README gives each the other way round
+    pairs = (("action-agnostic", "optical-flow"), ("adaworld", "optical-flow"), ("optical-flow", "adaworld-discrete"),
+             ("action-agnostic", "adaworld-discrete"))
+    for n, (first, second) in enumerate(pairs):
+        only_second, only_first, p = found.groups()[3 * n: 3 * n + 3]
+        committed = committed_pair("results/vp2_sampler/push", first, second)[1:3]
+        assert (only_first, only_second) == committed, f"README pairs the push's {first} / {second}"
+        assert_p_as_written(p, only_first, only_second)
 
 
 def test_the_campaign_push_rows_are_what_the_task_file_and_the_records_say():
