@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 import subprocess
 import sys
 
@@ -74,10 +75,16 @@ def _identical_clips(path: str, demos: int = 4) -> str:
     return path
 
 
+def _free_port() -> int:
+    """A port the OS says is free: a fixed, pid-derived one can be taken on a shared CI machine."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
 def _torchrun(processes: int, arguments: list[str]) -> None:
-    """--standalone lets torchrun bind a free port itself: a fixed one can be taken on a shared CI machine."""
-    command = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", str(processes),
-               "-m", "adaworld_robot.train", *arguments]
+    command = [sys.executable, "-m", "torch.distributed.run", "--nproc-per-node", str(processes),
+               "--master-port", str(_free_port()), "-m", "adaworld_robot.train", *arguments]
     done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"},
                           timeout=300)
     assert done.returncode == 0, f"torchrun exited {done.returncode}:\n{done.stderr[-4000:]}"
