@@ -10,5 +10,6 @@ MUJOCO_GL=egl PYOPENGL_PLATFORM=egl .venv/bin/python -m pytest -q -p no:cachepro
 echo "=== rendering tests under MUJOCO_GL=osmesa ==="
 MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa .venv/bin/python -m pytest -q -p no:cacheprovider --timeout 600 \
   --ignore tests/test_adaworld_robot.py --ignore tests/test_applications.py --ignore tests/test_published_results.py \
+  --ignore tests/test_campaign_record.py --ignore tests/test_four_conditions.py \
   --deselect tests/test_scale_out.py::test_two_gloo_processes_follow_the_one_process_loss_curve_and_resume_across_sizes \
   "$@"
