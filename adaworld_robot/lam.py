@@ -1,35 +1,15 @@
-"""Latent action autoencoder (the paper's Sec. "Latent Action Autoencoder", at 64×64).
+"""Latent action autoencoder (the paper's "Latent Action Autoencoder", at 64×64).
 
-Encoder: two consecutive frames cut into 8×8 patches, a learnable action token per frame, sinusoidal spatial position
-embedding, L spatiotemporal blocks; the second frame's action token gives μ and log σ of a 32-d latent action.
-Decoder: a spatial transformer that predicts frame t+1 in pixels from frame t's patches and the latent action.
-β-VAE objective: reconstruction + β·KL (β = 2e-4, the paper's, against a pixel-summed likelihood). ``discrete=True``
-swaps the Gaussian for an 8-code VQ codebook (the paper's "discrete condition" baseline), with dead codes restarted
-in training: codes drawn as N(0, 0.5²) lie far from the encoder's first outputs, the nearest one takes every clip and the
-others never move (measured on the pretraining corpus: one code of 8 used after 1,250 steps, perplexity 1.00), so a
-code whose share of recent batches falls below ``dead_code_share`` is moved onto a random clip's encoding.
+Encoder: two consecutive frames as 8×8 patches with a learnable action token per frame, L spatiotemporal blocks; the
+second frame's token gives μ and log σ of a 32-d latent action. Decoder: a spatial transformer predicting frame t+1
+in pixels from frame t's patches and the latent. β-VAE objective (reconstruction + β·KL, β = 2e-4, the paper's).
+``discrete=True`` swaps the Gaussian for an 8-code VQ codebook (the paper's discrete condition), with dead codes
+restarted in training and a warm-up as the continuous model while the codebook follows the encodings.
 
-A deviation of the discrete variant: quantized from its first step (the paper's VQ, even with the restarts) the encoder
-learned nothing, ΔPSNR 0.00 dB on the pretraining corpus after 3,000 steps, and on the square video (dim 64, 2 + 2
-blocks, 400 steps of batch 32, two seeds) 0.66 / 0.00 dB where the continuous model reaches 3.45 / 3.98: the
-straight-through gradient cannot tell the encoder which code would serve, so the codes' assignment never comes to
-mean the move. So it trains as the continuous model for ``discrete_warmup_steps`` while the codebook follows the
-encodings as online k-means (codes onto the first batch's encodings, each then its exponential average of the
-encodings it wins, a code no encoding of a batch chose moved onto the worst-fitted ones), then quantizes, with the
-VQ loss at ``vq_weight`` 0.1 (the commitment term at full weight pulls the encodings onto the codes faster than the
-decoder learns the codes: with k-means of 1,024 encodings at a switch after 200 steps, 1.21 / 1.71 dB at full
-weight, 2.58 / 2.54 at 0.1). As built, the square video reaches 2.70 / 2.48 dB in the same 400 steps (k-means of the
-first encodings and no warm-up: 1.34 / 0.87), and the recipe's run (3,000 steps on the pretraining corpus, 1,500 of
-them warm-up) 1.26 dB on its held-out clips, 1.18 on pushes and 0.37 on RoboDesk (the continuous LAM: 2.41, 2.25,
-0.80), its decoder now above copying the frame (25.98 vs 25.54 dB), code perplexity 5.7 of 8 after the switch.
-
-Two deviations, both because the paper's encoder learned nothing in the steps a CPU affords: on the test suite's
-square video (an 8×8 square each action moves by up to 6 pixels; dim 64, 2 + 2 blocks, 400 steps of batch 32) ΔPSNR
-stayed at 0.00 dB and the latent's spread over clips at 0.001, where a decoder fed the true action reaches 3.4 dB:
-- ``difference_input``: the second frame's patch tokens also embed its difference to the first frame, so the few
-  patches that change stand out from a mostly static scene (alone: ΔPSNR 2.2 dB);
-- ``position_scale``: the fixed sinusoidal position embedding at amplitude 0.02 (ViT's initialisation scale) rather
-  than 1, where it drowned the patch contents (the embedded contents varied by 0.03 across clips; with both, 3.4 dB).
+Invariants: ``infer`` gives one latent per consecutive frame pair (μ, or its code), of the configured dimension for
+either variant.
+Deviations from the paper (``difference_input``, ``position_scale``, the discrete warm-up) and the measurements
+behind them: docs/decisions/models.md.
 """
 from __future__ import annotations
 

@@ -1,32 +1,14 @@
-"""World model conditioned on a 32-d action (the paper's Sec. "Action-Aware Pretraining", at 64×64 on a CPU budget).
+"""World model conditioned on a 32-d action (the paper's "Action-Aware Pretraining", at 64×64 on a CPU budget).
 
-Next-frame prediction by denoising in the EDM framework (x0 prediction, Eq. 3), from a short memory of history frames
-(random length 1..K in training, the length given to the model), with noise augmentation of the history (level drawn
-from 0.0-0.7 in steps of 0.1 and given to the model) and autoregressive rollout by appending predictions to the memory.
-Sampling takes 1-3 Euler steps for planning.
+Next-frame prediction by EDM denoising from a memory of 1..K history frames (random length in training, given to the
+model), with noise augmentation of the history, and autoregressive rollout by appending predictions to the memory.
+Planning samples in 1-3 Euler steps. The denoiser is a small transformer on 8×8 patches (``stacked`` backbone by
+default, ``spatiotemporal`` as the alternative), conditioned through AdaLN; it denoises the next frame's change from
+the last history frame (``predict_change``).
 
-Deviations from the paper, each for speed on a 2-core CPU (measured in benchmarks/bench_world_model.py):
-- the denoiser is a small transformer on 8×8 patches, not SVD's 1.5B-parameter 3D UNet (a pixel UNet managed only
-  20-38 frames/s per pass here);
-- two backbones: ``stacked`` (default) concatenates the memory frames with the noisy frame patch by patch and runs
-  spatial blocks over 64 tokens; ``spatiotemporal`` keeps one token set per frame and interleaves causal temporal
-  attention, at (K+1)× the tokens;
-- the condition (action, noise level, augmentation level, memory length) modulates every block through AdaLN instead
-  of SVD's timestep/CLIP-embedding concatenation;
-- ``predict_change``: the denoised quantity is the next frame's change from the last history frame, not the frame
-  itself (the noise levels scaled to the change's spread, ``sigma_data`` 0.15: measured 0.14 over the pretraining
-  corpus and 0.18 over robosuite pushes, in [-1, 1] units, against 0.5-0.6 for whole frames). Most pixels do not
-  move between frames, and predicting whole frames, the adapted action-agnostic model of session 2 fell below
-  copying the last frame on held-out pushes (10-step PSNR 16.5 vs 18.3 dB);
-- the fixed position embedding at amplitude ``position_scale`` 0.02 instead of 1 (see ``lam``: at 1 it drowns the
-  patch contents);
-- training noise levels ln σ ~ N(0.5, 1.2²), far above EDM/DIAMOND's N(-0.4, 1.2²) relative to ``sigma_data``:
-  planning samples in 1-2 steps from σ = 5, where the first step is the whole prediction, and a model trained
-  mostly at low noise never learns that step. On the square video (dim 64, 2 blocks, true 2-D actions, 400 steps of
-  batch 32; 1-step PSNR, copying the last frame 22.3 dB): N(-1.6, 1.2²) (DIAMOND's, shifted by ln(0.15/0.5))
-  20.4 dB, the square erased, at any σ_max; N(0, 1) 21.6; N(0.5, 1.2²) 22.5; N(1.5, 0.3²), plain regression, 23.1;
-- ``action_tokens``: the action is also added to every patch token, as the LAM decoder adds its latent, besides
-  modulating every block (same setting: 22.5 dB with, 22.2 without).
+Invariants: ``rollout`` takes context frames as uint8 or in [0, 1] and returns N frames in [0, 1] for N actions, frame
+i following action i; the same generator state gives the same rollout. Deviations from the paper (backbone, predicted
+change, noise levels, position scale, action tokens) and the measurements behind them: docs/decisions/models.md.
 """
 from __future__ import annotations
 

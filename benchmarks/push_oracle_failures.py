@@ -6,12 +6,12 @@ played as an episode is (the reset's zero action and the first agent step's zero
 - script: the scripted pusher's remaining actions of the instance's trajectory (which lead to its goal when played
   right from the start), then zeros;
 - still: zeros throughout.
-Each gets the protocol's pixel cost summed over the episode's 16 frames against the goal image, and its best score
-(the largest object distance to the goal, m). A failure is then one of:
+Each gets the protocol's pixel cost summed over the episode's 16 frames against the goal image, its best score (the
+largest object distance to the goal, m) and the hand's highest rise above its start. A failure is then one of:
 - ``task``: the script, after the protocol's two zero actions, does not reach the goal either;
 - ``cost``: the script reaches it, but the pixel cost ranks the executed failure at or below it;
 - ``search``: the script reaches it and the cost prefers it, yet MPPI did not find such a plan.
-Per object: how far it moves from start to goal. Writes JSON and a markdown table.
+Also counted: episodes whose hand rose > 5 cm above the script's highest (out of the frame). Writes JSON and markdown.
 
     .venv/bin/python benchmarks/push_oracle_failures.py [--records results/push_v2/oracle.jsonl]
         [--tasks tasks/RobosuitePush-v2.hdf5] [--out results/push_v2/oracle_failures]
@@ -36,6 +36,7 @@ from vp2_eval.results import cpu_model, read_records
 from vp2_eval.suites import task_file
 
 ENV_ID = "vp2/RobosuitePush-v2"
+LIFTED_M = 0.05  # a rise this far above the script's own highest counts as lifting the hand away
 
 
 def script_actions(env, policy, instance) -> np.ndarray:
@@ -45,16 +46,19 @@ def script_actions(env, policy, instance) -> np.ndarray:
     return np.array(actions[start:], np.float32)
 
 
-def play(env, instance, actions: np.ndarray) -> tuple[float, float, bool]:
-    """Episode-shaped play from the start: (pixel cost over the 16 frames, best score, solved at any frame)."""
+def play(env, instance, actions: np.ndarray) -> tuple[float, float, bool, float]:
+    """Episode-shaped play from the start: (pixel cost over the 16 frames, best score, solved at any frame, the
+    hand's highest rise above its start in m)."""
     env.reset(seed=instance.seed)
     env.set_state(instance.initial_state)
+    start_z, lift = env.hand_position()[2], 0.0
     frames, best = [], np.inf
     for action in actions:
         frames.append(env.step(np.asarray(action, np.float32))[0]["image"])
         best = min(best, env.score(instance.goal_state))
+        lift = max(lift, env.hand_position()[2] - start_z)
     cost = float(pixel_sse(np.array(frames, np.float32)[None] / 255.0, instance.goal_image.astype(np.float32) / 255.0)[0])
-    return cost, float(best), bool(best < 0.05)
+    return cost, float(best), bool(best < 0.05), float(lift)
 
 
 def episode_actions(continuation: np.ndarray) -> np.ndarray:
@@ -92,9 +96,10 @@ def main() -> None:
             scripts[instance.index] = script_actions(env, policy, instance)
         executed = np.array(record["actions"], np.float32)
         executed = np.concatenate([executed, np.zeros((EPISODE_STEPS + 1 - len(executed), 4), np.float32)])
-        exec_cost, exec_best, exec_solved = play(env, instance, executed)
-        script_cost, script_best, script_solved = play(env, instance, episode_actions(scripts[instance.index]))
-        still_cost, still_best, _ = play(env, instance, np.zeros((EPISODE_STEPS + 1, 4), np.float32))
+        exec_cost, exec_best, exec_solved, exec_lift = play(env, instance, executed)
+        script_cost, script_best, script_solved, script_lift = play(env, instance,
+                                                                    episode_actions(scripts[instance.index]))
+        still_cost, still_best, _, _ = play(env, instance, np.zeros((EPISODE_STEPS + 1, 4), np.float32))
         moved = np.linalg.norm(env.object_positions(instance.goal_state) - env.object_positions(instance.initial_state),
                                axis=1)
         cause = None
@@ -106,26 +111,34 @@ def main() -> None:
             "executed_cost": exec_cost, "executed_best_m": exec_best,
             "script_cost": script_cost, "script_best_m": script_best, "script_solves": script_solved,
             "still_cost": still_cost, "still_best_m": still_best,
+            "executed_lift_m": exec_lift, "script_lift_m": script_lift,
             "objects_moved_m": {obj.name: float(d) for obj, d in zip(PUSH_CENTER_MULTI, moved)},
             "cause": cause,
         })
     env.close()
     failures = [r for r in rows if not r["success"]]
     causes = {c: sum(r["cause"] == c for r in failures) for c in ("task", "cost", "search")}
+    # the planner's way out of the pixel cost: the hand lifted out of the frame, far above where the script keeps it
+    lifted = {outcome: sum(r["executed_lift_m"] > r["script_lift_m"] + LIFTED_M for r in rows if r["success"] == outcome)
+              for outcome in (False, True)}
     result = {"command": f"benchmarks/push_oracle_failures.py --records {args.records} --tasks {args.tasks}", "cpu": cpu_model(),
               "date": time.strftime("%Y-%m-%d"), "episodes": len(rows), "failures": len(failures),
-              "causes": causes, "rows": rows}
+              "causes": causes, "lifted_beyond_script": {"failures": lifted[False], "successes": lifted[True],
+                                                         "margin_m": LIFTED_M}, "rows": rows}
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     write_text_atomically(args.out + ".json", json.dumps(result, indent=1) + "\n")
     lines = [f"oracle failures on {ENV_ID}: {len(failures)} of {len(rows)} episodes; causes: "
-             + ", ".join(f"{c} {n}" for c, n in causes.items()), "",
-             "| instance | seed | success | cause | executed cost / best m | script cost / best m | still cost / best m "
-             "| objects moved ≥ 2 cm (m) |", "|---|---|---|---|---|---|---|---|"]
+             + ", ".join(f"{c} {n}" for c, n in causes.items()),
+             f"hand lifted more than {100 * LIFTED_M:.0f} cm above the script's highest: {lifted[False]} of "
+             f"{len(failures)} failures, {lifted[True]} of {len(rows) - len(failures)} successes", "",
+             "| instance | seed | success | cause | executed cost / best m / lift cm | script cost / best m / lift cm "
+             "| still cost / best m | objects moved ≥ 2 cm (m) |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         moved = ", ".join(f"{name} {d:.2f}" for name, d in r["objects_moved_m"].items() if d >= 0.02)
         lines.append(f"| {r['instance']} | {r['seed']} | {r['success']} | {r['cause'] or ''} | "
-                     f"{r['executed_cost']:.0f} / {r['executed_best_m']:.3f} | {r['script_cost']:.0f} / "
-                     f"{r['script_best_m']:.3f} | {r['still_cost']:.0f} / {r['still_best_m']:.3f} | {moved} |")
+                     f"{r['executed_cost']:.0f} / {r['executed_best_m']:.3f} / {100 * r['executed_lift_m']:.1f} | "
+                     f"{r['script_cost']:.0f} / {r['script_best_m']:.3f} / {100 * r['script_lift_m']:.1f} | "
+                     f"{r['still_cost']:.0f} / {r['still_best_m']:.3f} | {moved} |")
     write_text_atomically(args.out + ".md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

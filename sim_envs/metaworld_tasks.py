@@ -1,30 +1,13 @@
 """``vp2/MetaWorld-*-v0``: Meta-World v3 push and button-press tasks behind the VP² interface; ``mw/<task>-v3``:
 every Meta-World v3 task the same way, for the pretraining corpus.
 
-Meta-World's own env class builds the scene and places objects and goals (its ``reset_model``), and judges success
-(its ``evaluate_state``); this module drives the physics and renders. Choices, documented here because they differ from
-running Meta-World directly:
-- randomisation: Meta-World draws its object/goal vector from its own ``np_random`` when ``seeded_rand_vec`` is on and
-  ``_freeze_rand_vec`` is off; we hand it the generator of our ``reset(seed=)``, so the seed alone fixes the episode
-  (the model's body and site positions, which its reset writes, are put back to their loaded values first, so the
-  previous episode leaves no trace);
-- action repeat 10: one action holds Meta-World's action for 10 of its steps (each: the hand's mocap target moves by
-  0.01 m × action[:3], fingers get ±action[3], 5 physics steps of 2.5 ms), so one action is 0.125 s and moves the
-  target up to 0.1 m. Meta-World's scripted experts then push a puck or press a button within the protocol's 15 steps;
-- the physics is stepped here, exactly as Meta-World's ``step`` does it (same mocap update, controls, ``mj_step`` and
-  ``mj_forward``: bit-identical, see the tests), without its per-step observation and reward bookkeeping;
-- camera: a free camera at the table's right side, 35° down, that sees the hand (also 0.1 m above a top-down
-  button), the objects and the goal region of all five tasks. Meta-World's ``corner*`` cameras render upside down;
-- the push goal is a site (a marker), and sites are never rendered, so goals are given by goal images, as in VP²;
-- success is Meta-World's: its button targets lie 0.3-1.3 cm past the end of the button joint's range (0.06 m of
-  travel), so a press succeeds only when the hand drives the button into its soft joint limit, as the experts do;
-- the renderer draws a copy of the model whose visual meshes are simplified (vertices merged on a 5 mm grid, a third
-  of a pixel at 64×64): on a software rasteriser the Sawyer's 67K triangles cost ~9 ms of a ~10.5 ms frame, the
-  merged 24K ~3 ms of ~4.5 ms, and frames differ by 0.2/255 on average (a few edge pixels). Physics keeps
-  Meta-World's model untouched;
-- corpus tasks (the 45 others) share all of the above; success is Meta-World's info['success'], score its
-  obj_to_target. What their reset decides (and the state must carry) is found by probing two seeded resets at load:
-  the env attributes and body/site positions that differ between them. They have no goal-state score.
+Meta-World's own env class builds the scene, places objects and goals (``reset_model``) and judges success
+(``evaluate_state``); this module steps the physics exactly as Meta-World's ``step`` does (bit-identical, see the
+tests), with an action repeat of 10, and renders from one fixed free camera a copy of the model whose visual meshes
+are simplified. The seed of ``reset(seed=)`` alone fixes an episode.
+
+Invariants: success is Meta-World's own criterion; the state round trip restores everything a reset decides. What
+differs from running Meta-World directly, and why: docs/decisions/metaworld.md.
 """
 from __future__ import annotations
 

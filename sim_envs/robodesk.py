@@ -1,32 +1,14 @@
-"""``vp2/RoboDesk-*-v1``: the seven RoboDesk tasks of VP² (Franka Panda at a desk with a slide, a drawer, three buttons
-and three blocks), on the ``robodesk`` package's ``desk.xml`` driven by plain mujoco. v1 (from v0): the arm's IK
-respects joint limits (see ``robodesk_scene``), which lets a script open the drawer.
+"""``vp2/RoboDesk-*-v1``: the seven RoboDesk tasks of VP² (a Franka Panda at a desk with a slide, a drawer, three
+buttons and three blocks), on the ``robodesk`` package's ``desk.xml`` driven by plain mujoco.
 
-Dynamics, chosen for speed; the end effector still moves as far, and the same way, per action as the original's:
-- the original: 50 control updates per action (dm_control IK to a target 1 cm × action[:3] from the hand, then 10
-  physics steps of 2 ms), 1 s of simulated time; ~20-100 ms of physics and ~0.4-0.9 s of rendering (shadows, MSAA and
-  the full visual meshes on a software rasteriser) per action;
-- ours: the same 1 s per action as 20 control updates of 50 ms, each one damped least-squares IK step (see
-  ``robodesk_scene``) followed by 2 implicit-fast physics steps of 25 ms: ~4 ms of physics and ~4 ms of rendering.
-  25 ms is the coarsest timestep at which contacts stay firm enough (MuJoCo softens every constraint to a time
-  constant of at least 2 timesteps): at 40 ms a pressed button no longer lights and a pushed block is flung off the
-  desk, while at 25 ms scripted button presses, slide pushes and block pushes end as at 2 ms (the light on, the slide
-  and the block within 1 cm);
-- slower updates let the servos close more of the gap between them, so the per-update steps are scaled up to give
-  the original's displacement: 10.37 mm (not 10 mm) of end-effector target and 2.114 % (not 2 %) of the wrist range.
-  From the same start (``benchmarks/bench_robodesk.py``) an action moves the hand within 5 mm of where the
-  original's does, e.g. (1, 0, 0) by 0.082 m in both and (0, 0, -1) by 0.086 m in the original and 0.090 m in
-  ours (v0, without the joint-limit handling: within 2 mm, 0.085 m; the reset elbow sits inside the limit margin,
-  where the null-space pull shifts the servo lag a little); action[3] = 1 turns the wrist by 0.640 rad in both;
-- images: the protocol's free camera at 120×120, cropped and Lanczos-resized to 64×64, with the renderer's defaults
-  (no MSAA or shadows: shadows alone cost 30+ ms a frame here); the original's frames look brighter for it.
+One action is 1 s of simulated time, as the original's: 20 control updates of 50 ms, each one damped least-squares IK
+step (``robodesk_scene``) and 2 implicit-fast physics steps of 25 ms, calibrated so an action moves the hand as far as
+the original's. Frames: the protocol's free camera at 120×120, cropped and Lanczos-resized to 64×64.
 
-Success comes from simulator state, scored as VP² runs it (``scoring="vp2"``, the default): VP²'s compute_score
-resets to the scored state first, which makes that state's block positions the "original" ones, so a block off the
-table succeeds when its height is below 0.6 m whatever the other blocks did. ``scoring="strict"`` adds the condition
-VP²'s text states (the other two blocks within 1 cm of where they were at reset), which v1 applied before. The other
-five tasks score the same either way. The observation holds object positions (the original's ``qpos_objects``
-returned velocities). Decision record: docs/decisions/robodesk-scoring.md.
+Success from simulator state, scored as VP² runs it (``scoring="vp2"``, the default: a block off the table once its
+height is below 0.6 m); ``scoring="strict"`` also requires the other two blocks within 1 cm of their reset positions,
+as VP²'s text states. The observation holds object positions (the original's reader returned velocities).
+Decision records: docs/decisions/robodesk-env.md, robodesk-scoring.md, robodesk-parity.md.
 """
 from __future__ import annotations
 

@@ -1,28 +1,14 @@
 """The RoboDesk scene (the ``robodesk`` package's ``desk.xml``, loaded with plain mujoco) and its arm controller.
 
-Changes to the model, all for speed (``robodesk`` holds the timestep and controller rate):
-- implicit-fast integration at a coarser timestep (the arm's joints are heavily damped position servos, which
-  implicit damping keeps stable far beyond the original's 2 ms);
-- fewer collision tests (-12 % of a physics step): the robot's links are not tested against each other and the drawer
-  and slide not against the desk frame; over 30 episodes of random actions in the original model none of these pairs
-  ever touched;
-- gravity compensation through ``body_gravcomp`` on the robot, computed inside ``mj_step``, where the original wrote
-  ``qfrc_bias`` into ``qfrc_applied`` from Python before every 2 ms step (the same gravity term, minus Coriolis forces
-  that are negligible at these speeds), so physics runs in chunks with no Python in between;
-- the arm and hand are drawn with their collision hulls (~150 vertices a link) instead of their visual meshes
-  (~70k vertices in all), which cost ~20 ms a frame on a software rasteriser; the fingers keep their visual mesh;
-- cylinders and spheres (buttons, lights, ball) tessellated with 16 × 8 instead of 28 × 16 facets, the same at 64×64.
+The model is changed only for speed: implicit-fast integration at a coarser timestep, fewer collision pairs (pairs
+that never touched in the original), gravity compensation inside ``mj_step``, collision hulls drawn for the arm, and
+coarser tessellation of round geoms. The controller is the original's action conversion with its inverse kinematics
+replaced by one damped least-squares step per control update, which respects the arm's joint limits (the original's
+ignored them, and no script could open the drawer).
 
-The controller is the original's action conversion with its inverse kinematics replaced: dm_control solved the
-end-effector target to 1e-14 with up to 100 Gauss-Newton iterations every 20 ms; for a 1 cm target one damped
-least-squares step from the current joints gives the same joints to second order (run at the original's 2 ms and
-20 ms, it moves the hand within 0.1 mm of where the original's does per action). Unlike the original's, the step
-respects the arm's joint limits (RoboDesk-*-v1): the original's IK ignored them, so with the elbow folded onto its
-limit, as pulling the drawer towards the robot leaves it, the other joints took their share of a step the elbow could
-not, and the hand rose instead of following the action (28 cm over two pulls; no script could open the drawer).
-Joints at a limit that the step would push further are held out of it and the step solved without them, and within
-a margin of a limit a pull back from it is added in the Jacobian's null space, which leaves the commanded hand
-motion as it was (the calibration is unchanged; the achieved one changes by up to 5 mm per action, see ``robodesk``).
+Invariants: the commanded hand motion per action is the original's calibration; an IK step never pushes a joint
+further past its limit.
+Why each change, and what it measured: docs/decisions/robodesk-env.md.
 """
 from __future__ import annotations
 

@@ -351,12 +351,16 @@ def test_the_report_is_one_page_whose_every_image_loads_in_headless_chromium(tmp
     kept = index[PUSH_RED]
     assert (kept["best"]["success"], -kept["best"]["best_score"]) >= (kept["worst"]["success"],
                                                                      -kept["worst"]["best_score"])
+    # a second run of a single episode: its best is its worst, shown once
+    run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=1, seeds=(2,), out=str(results / "one.jsonl"),
+                  progress=False))
     page = build_report(ReportConfig(results=str(results), out=str(tmp_path / "report.html")))
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     assert chromium, "chromium is missing: scripts/setup.sh installs Debian's chromium package"
     dom = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", f"file://{page}"],
                          capture_output=True, text=True, timeout=120).stdout
-    assert "images loaded: 3 of 3" in dom  # the bar chart and the two GIFs
+    assert "images loaded: 4 of 4" in dom  # the bar chart, the first run's two GIFs and the second's one
+    assert "its only episode" in dom and "1 episode," in dom and "2 episodes," in dom
 
 
 # results/oracle.jsonl (the earlier sampler, first noise step at (1-β)·σ): instance 0 solved with seed 4 (best

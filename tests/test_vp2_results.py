@@ -7,7 +7,8 @@ import pytest
 
 from vp2_eval.by_instance import PAIRS_CAPTION
 from vp2_eval.results import PROTOCOL_VERSION, ResultsError, append_record, cpu_from_cpuinfo, read_records, repair_tail
-from vp2_eval.tables import TableConfig, build_table, write_table
+from vp2_eval.cli import main
+from vp2_eval.tables import TableConfig, build_table, markdown, write_table
 
 
 def record(model, task, instance, seed, success, version=2, instance_hash=None):
@@ -102,17 +103,24 @@ def test_results_from_another_protocol_version_and_foreign_lines_are_refused(tmp
         read_records(write_jsonl(tmp_path / "unnamed.jsonl", [unnamed]))
 
 
-def test_a_line_cut_short_by_a_kill_is_skipped_by_readers_and_cut_away_only_before_an_append(tmp_path):
-    path = write_jsonl(tmp_path / "r.jsonl", [record("m", "vp2/A-v0", 0, 1, True)])
+def test_a_line_cut_short_is_refused_by_readers_or_named_with_allow_partial_and_cut_away_only_before_an_append(
+        tmp_path, capsys):
+    path = write_jsonl(tmp_path / "r.jsonl", [record("m", "vp2/A-v0", 0, 1, True), record("m", "vp2/A-v0", 1, 1, True)])
+    oracle = write_jsonl(tmp_path / "o.jsonl", [record("s", "vp2/A-v0", 0, 1, True), record("s", "vp2/A-v0", 1, 1, True)])
     with open(path, "a") as f:
         f.write('{"protocol_version": 1, "task": "vp2/A')
     before = open(path).read()
-    assert len(read_records(path)) == 1
-    build_table(TableConfig(results=(path,)))
+    with pytest.raises(ResultsError, match=r"r.jsonl: line 3 is cut short .*--allow-partial"):
+        read_records(path)
+    assert main(["table", path, "--normalize-by", oracle, "--out", str(tmp_path / "t")]) == 2
+    assert "line 3 is cut short" in capsys.readouterr().err
+    assert len(read_records(path, allow_partial=True)) == 2
+    table = build_table(TableConfig(results=(path,), normalize_by=oracle, allow_partial=True))
+    assert table["skipped_lines"] == [f"{path} line 3"] and "cut short (--allow-partial): " + path in markdown(table)
     assert open(path).read() == before  # a table beside a live run must not touch the file the run appends to
     repair_tail(path)
     append_record(path, record("m", "vp2/A-v0", 0, 2, False))
-    assert [r["seed"] for r in read_records(path)] == [1, 2]
+    assert [r["seed"] for r in read_records(path)] == [1, 1, 2]
 
 
 def test_appending_after_a_whole_last_record_without_its_newline_keeps_both(tmp_path):
@@ -331,3 +339,22 @@ def test_records_tell_apart_processors_that_share_a_model_name():
     assert cpu_from_cpuinfo(zen3) == "AMD EPYC (family 25, model 1)"
     assert cpu_from_cpuinfo(zen5) == "AMD EPYC (family 26, model 2)"
     assert cpu_from_cpuinfo("processor\t: 0\nmodel name\t: ARMv8 Processor\n") == "ARMv8 Processor"
+
+
+def test_a_seed_partway_through_its_instances_counts_by_episode_not_as_a_whole_seed(tmp_path):
+    """A campaign that has run seed 1 on two instances and seed 2 on one reports 2 of 3 episodes, not the mean of
+    the seeds' rates (100 % and 0 %); with every seed complete the two are the same."""
+    partial = [record("m", "vp2/A-v0", 0, 1, True), record("m", "vp2/A-v0", 1, 1, True), record("m", "vp2/A-v0", 0, 2, False)]
+    table = build_table(TableConfig(results=(write_jsonl(tmp_path / "p.jsonl", partial),)))
+    assert table["models"]["m"]["tasks"]["vp2/A-v0"]["success_pct"] == pytest.approx(200 / 3)
+    complete = partial + [record("m", "vp2/A-v0", 1, 2, True)]
+    table = build_table(TableConfig(results=(write_jsonl(tmp_path / "c.jsonl", complete),)))
+    assert table["models"]["m"]["tasks"]["vp2/A-v0"]["success_pct"] == pytest.approx(75.0)
+
+
+def test_two_files_of_one_model_are_both_named_by_their_files_in_their_order(tmp_path):
+    """A results file whose stem is the other's model name must not replace it (a report folder holding random.jsonl
+    and one.jsonl, both of the random model, once showed one row)."""
+    first = write_jsonl(tmp_path / "one.jsonl", [record("random", "vp2/A-v0", 0, 1, True)])
+    second = write_jsonl(tmp_path / "random.jsonl", [record("random", "vp2/A-v0", 0, 1, False)])
+    assert list(build_table(TableConfig(results=(first, second)))["models"]) == ["one", "random"]

@@ -32,6 +32,11 @@ def main(argv: list[str] | None = None) -> int:
     add_config_arguments(commands.add_parser("train-classifier", help="train a RoboDesk task's success classifier",
                                              description=TrainClassifierConfig.__doc__), TrainClassifierConfig)
     from vp2_eval.diagnose import DiagnoseConfig
+    from vp2_eval.publish import PublishConfig
+
+    add_config_arguments(commands.add_parser("publish", help="regenerate every published table and the README and "
+                                             "docs regions that show them (results/manifest.toml)",
+                                             description=PublishConfig.__doc__), PublishConfig)
 
     add_config_arguments(commands.add_parser("diagnose", help="where planning with a model falls short: its "
                                              "planning calls against the simulator's", description=DiagnoseConfig.__doc__),
@@ -55,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
             report = diagnose(config)
             print(format_summary(report["summary"]))
             print(f"wrote {config.out} and a picture per call in {config.out}.frames/")
+        elif args.command == "publish":
+            from vp2_eval import publish
+
+            return publish.main(config_from_arguments(PublishConfig, args))
         elif args.command == "train-classifier":
             from vp2_eval.classifier import train_classifier
 

@@ -48,7 +48,8 @@ def _table_html(table: dict) -> str:
         for task in tasks:
             s, seconds = model["tasks"].get(task), model["median_seconds"].get(task)
             took = f", median {seconds['episode']:.0f} s" if seconds else ""
-            cells.append(f"<td>{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}<br><small>{s['episodes']} episodes"
+            count = f"{s['episodes']} episode{'' if s['episodes'] == 1 else 's'}" if s else ""
+            cells.append(f"<td>{s['success_pct']:.2f} ± {s['stderr_pct']:.2f}<br><small>{count}"
                          f"{took}</small></td>" if s else "<td>-</td>")
         aggregate = model["normalized_aggregate"]
         interval = model["normalized_aggregate_interval"]
@@ -71,12 +72,17 @@ def _episodes_html(results_files: list[str], tasks: list[str]) -> str:
         index = json.load(open(index_path)) if os.path.exists(index_path) else {}
         cells = []
         for task in tasks:
-            for which in ("best", "worst"):
+            kept = index.get(task, {})
+            # one episode of a task (or its best also its worst): one GIF, not the same one twice
+            only = [key for key in ("best", "worst") if key in kept]
+            same = len(only) == 2 and all(kept["best"].get(k) == kept["worst"].get(k) for k in ("instance", "seed"))
+            for which in ("best",) if same else ("best", "worst"):
                 gif = os.path.join(folder, gif_name(task, which))
-                shown = index.get(task, {}).get(which)
+                shown = kept.get(which)
                 if shown is None or not os.path.exists(gif):
                     continue
-                caption = (f"{short_task(task)}, {which}: instance {shown['instance']} seed {shown['seed']}, "
+                label = "its only episode" if same else which
+                caption = (f"{short_task(task)}, {label}: instance {shown['instance']} seed {shown['seed']}, "
                            f"{'solved' if shown['success'] else 'unsolved'}, best score {shown['best_score']:.3f}")
                 cells.append(f"<figure><img src=\"{data_uri(gif, 'image/gif')}\" alt=\"{html.escape(caption)}\">"
                              f"<figcaption>{html.escape(caption)}</figcaption></figure>")
@@ -102,12 +108,27 @@ figure { display: inline-block; margin: 0.5em; } figcaption { font-size: 0.8em; 
 </style>"""
 
 
+def in_table_order(files: list[str], folder: str) -> list[str]:
+    """The files in the row order of the folder's own ``vp2-eval table`` (its eval_info.json), so the page's rows,
+    sections and paired difference read as table.md does; files it does not name follow, alphabetically."""
+    info = os.path.join(folder, "eval_info.json")
+    if not os.path.exists(info):
+        return files
+    order = list(json.load(open(info)).get("models", {}))
+    names = {}
+    for path in files:
+        records = read_records(path)
+        names[path] = records[0]["model"] if records else ""
+    return sorted(files, key=lambda p: order.index(names[p]) if names[p] in order else len(order))
+
+
 def build_report(config: ReportConfig) -> str:
     from sim_envs.cli import write_atomically
 
     files = sorted(glob.glob(os.path.join(config.results, "*.jsonl")))
     if not files:
         raise ValueError(f"results: no *.jsonl results files in {config.results!r}")
+    files = in_table_order(files, config.results)
     oracle = config.normalize_by or os.path.join(config.results, ORACLE_FILE)
     if not os.path.exists(oracle):
         if config.normalize_by:

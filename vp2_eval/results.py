@@ -31,10 +31,10 @@ def file_hash(path: str) -> str:
     return digest.hexdigest()[:16]
 
 
-def read_records(path: str) -> list[dict]:
-    """Every complete record of a results file. A last line cut short by a kill is skipped, and the file left as it
-    is: a reader (a table, a report) may run while a run appends, so only the writer repairs (``repair_tail``);
-    anything else unreadable is an error naming the line."""
+def read_records(path: str, allow_partial: bool = False, skipped: list[str] | None = None) -> list[dict]:
+    """Every record of a results file; anything unreadable is an error naming the line. A last line cut short (a
+    writer killed mid-line, a copy in progress) is an error too, unless ``allow_partial``: then it is left out and
+    named in ``skipped``. The file is never changed here: only the writer repairs it (``repair_tail``)."""
     if not os.path.exists(path):
         return []
     with open(path, "rb") as f:
@@ -48,6 +48,12 @@ def read_records(path: str) -> list[dict]:
             record = json.loads(line)
         except json.JSONDecodeError:
             if number == len(lines):  # the unterminated last line of an interrupted append
+                if not allow_partial:
+                    raise ResultsError(f"{path}: line {number} is cut short (a writer killed mid-line, or a copy in "
+                                       "progress): rerun its vp2-eval run command to repair it, or pass "
+                                       "--allow-partial to leave it out") from None
+                if skipped is not None:
+                    skipped.append(f"{path} line {number}")
                 break
             raise ResultsError(f"{path}: line {number} is not a JSON record") from None
         missing = [key for key in RECORD_KEYS if key not in record]

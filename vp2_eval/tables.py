@@ -1,7 +1,7 @@
 """``vp2-eval table``: success tables derived from results files alone, normalized by the simulator oracle.
 
-Per model and task: success % over the episodes of each seed, then the mean ± standard error over seeds (the
-protocol runs 4 seeds per instance). The normalized aggregate is each task's success divided by the oracle's on the
+Per model and task: success % over all its episodes (with every seed complete, the mean of the seeds' rates), ± the
+standard error of the seeds' rates (the protocol runs 4 seeds per instance). The normalized aggregate is each task's success divided by the oracle's on the
 same task, averaged over tasks, ×100 (the aggregate the AdaWorld paper reports; its tasks' plain mean differs).
 """
 from __future__ import annotations
@@ -38,6 +38,9 @@ class TableConfig:
         "help": "also write by_instance.md: episodes solved per instance and task, and every two results files "
                 "(the --normalize-by oracle's too) paired episode by episode (solved by only one of them, McNemar's "
                 "exact test) and task instance by task instance (which solved more of its seeds, a sign test)"})
+    allow_partial: bool = field(default=False, metadata={
+        "help": "count a results file whose last line is cut short (a killed writer, a copy in progress) without "
+                "that line, and name it under the table (default: refuse such a file)"})
     resamples: int = field(default=2000, metadata={
         "help": "bootstrap resamples of each task's instances for the normalized aggregate's 95%% interval "
                 "(0: no interval)"})
@@ -77,7 +80,10 @@ def task_stats(records: list[dict]) -> dict[str, TaskStats]:
             if hashes.setdefault(int(row["instance"]), row["instance_hash"]) != row["instance_hash"]:
                 raise ResultsError(f"{task}: instance {row['instance']} ran on two different task files (instance "
                                    f"hashes {hashes[int(row['instance'])]} and {row['instance_hash']}) in one run")
-        stats[task] = TaskStats(float(rates.mean()), stderr, len(rows), len(rates), tuple(sorted(hashes)),
+        # the rate over all episodes: the mean of the seeds' rates where every seed ran the same instances, and not
+        # skewed towards a seed that has run only a few of them yet where a campaign is partway through a seed
+        success = 100.0 * float(np.mean([bool(row["success"]) for row in rows]))
+        stats[task] = TaskStats(success, stderr, len(rows), len(rates), tuple(sorted(hashes)),
                                 versions.pop(), hashes)
     return stats
 
@@ -110,9 +116,11 @@ def normalized_aggregate(stats: dict[str, TaskStats], oracle: dict[str, TaskStat
     return 100.0 * float(np.mean(ratios)) if ratios else None
 
 
-def chosen_records(path: str, instances: tuple[int, ...], left_out: frozenset[str] = frozenset()) -> list[dict]:
-    """A results file's records, only those of ``instances`` when given, none of the ``left_out`` tasks."""
-    records = [r for r in read_records(path) if r["task"] not in left_out]
+def chosen_records(path: str, instances: tuple[int, ...], left_out: frozenset[str] = frozenset(),
+                   allow_partial: bool = False, skipped: list[str] | None = None) -> list[dict]:
+    """A results file's records, only those of ``instances`` when given, none of the ``left_out`` tasks (a cut-short
+    last line: see ``read_records``)."""
+    records = [r for r in read_records(path, allow_partial, skipped) if r["task"] not in left_out]
     if instances:
         wanted = set(instances)
         records = [r for r in records if int(r["instance"]) in wanted]
@@ -146,9 +154,12 @@ def median_seconds(records: list[dict]) -> dict[str, dict[str, float | None]]:
     return medians
 
 
-def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | None]:
+Loaded = tuple[dict[str, list[dict]], list[dict] | None, list[str]]
+
+
+def load_runs(config: TableConfig) -> Loaded:
     """Each results file's chosen records under its model's name (the file's name when two files share a model or
-    one file mixes models), and the oracle's records when normalizing."""
+    one file mixes models), the oracle's records when normalizing, and the cut-short lines left out."""
     if not config.results:
         raise ValueError("results: give at least one results file")
     if config.resamples < 0:
@@ -160,25 +171,35 @@ def load_runs(config: TableConfig) -> tuple[dict[str, list[dict]], list[dict] | 
     except ValueError as error:
         raise ValueError(f"leave-out: {error}") from None
     runs: dict[str, list[dict]] = {}
+    paths: dict[str, str] = {}
+    skipped: list[str] = []
     for path in config.results:
         if not os.path.exists(path):
             raise ValueError(f"results file {path!r} does not exist")
-        records = chosen_records(path, config.instances, left_out)
+        records = chosen_records(path, config.instances, left_out, config.allow_partial, skipped)
         models = {r["model"] for r in records}
-        name = models.pop() if len(models) == 1 else os.path.splitext(os.path.basename(path))[0]
+        stem = os.path.splitext(os.path.basename(path))[0]
+        name = models.pop() if len(models) == 1 else stem
+        if name in runs:  # two files of one model: both go by their file names
+            earlier = os.path.splitext(os.path.basename(paths[name]))[0]
+            runs = {earlier if key == name else key: value for key, value in runs.items()}  # in place, in order
+            paths = {earlier if key == name else key: value for key, value in paths.items()}
+            name = stem
         if name in runs:
-            name = os.path.splitext(os.path.basename(path))[0]
-        runs[name] = records
+            raise ValueError(f"results: {paths[name]} and {path} would both be named {name!r} in the table; "
+                             "rename one of the files")
+        runs[name], paths[name] = records, path
     if not config.normalize_by:
-        return runs, None
+        return runs, None, skipped
     if not os.path.exists(config.normalize_by):
         raise ValueError(f"normalize-by file {config.normalize_by!r} does not exist")
-    return runs, chosen_records(config.normalize_by, config.instances, left_out)
+    oracle = chosen_records(config.normalize_by, config.instances, left_out, config.allow_partial, skipped)
+    return runs, oracle, skipped
 
 
-def build_table(config: TableConfig, loaded: tuple[dict[str, list[dict]], list[dict] | None] | None = None) -> dict:
+def build_table(config: TableConfig, loaded: Loaded | None = None) -> dict:
     """The table of ``config``'s files, or of the records ``load_runs`` already read from them."""
-    records_of, oracle_records = loaded or load_runs(config)
+    records_of, oracle_records, skipped = loaded or load_runs(config)
     runs = {name: task_stats(records) for name, records in records_of.items()}
     # what the records say besides success: the arithmetic and processors they ran on, and their clocks
     about = {name: {"precision_episodes": episodes_by(records, "precision"),
@@ -197,6 +218,8 @@ def build_table(config: TableConfig, loaded: tuple[dict[str, list[dict]], list[d
              # table says so
              "not_normalized": [t for t in tasks if t in oracle and oracle[t].success_pct == 0] if oracle else [],
              "no_oracle": [t for t in tasks if t not in oracle] if oracle else []}
+    if skipped:
+        table["skipped_lines"] = list(dict.fromkeys(skipped))
     for name, stats in runs.items():
         table["models"][name] = {
             "tasks": {t: {k: v for k, v in vars(s).items() if k != "instance_hashes"} | {"instances": list(s.instances)}
@@ -283,7 +306,7 @@ def table_notes(table: dict) -> list[str]:
     """The lines under a table: what its cells mean, and what the aggregate leaves out or pools."""
     lines = []
     episodes = {name: sum(s["episodes"] for s in m["tasks"].values()) for name, m in table["models"].items()}
-    lines.append("success % per task: mean ± standard error over seeds; episodes: "
+    lines.append("success % per task: over all episodes, ± standard error of the seeds' rates; episodes: "
                  + ", ".join(f"{name} {n}" for name, n in episodes.items())
                  + ("" if table["instances"] == "all" else f"; instances {table['instances']} only")
                  + (f"; left out: {', '.join(map(short_task, table['left_out']))}" if table["left_out"] else ""))
@@ -304,6 +327,8 @@ def table_notes(table: dict) -> list[str]:
     if table["no_oracle"]:
         lines.append("left out of the normalized aggregate (no oracle results): "
                      + ", ".join(map(short_task, table["no_oracle"])))
+    if table.get("skipped_lines"):
+        lines.append("left out, cut short (--allow-partial): " + ", ".join(table["skipped_lines"]))
     return lines
 
 
@@ -369,7 +394,7 @@ def write_table(config: TableConfig) -> tuple[str, list[str]]:
     write_text_atomically(paths[2], json.dumps(table, indent=1) + "\n")
     bar_chart(table, paths[3])
     if config.by_instance:
-        runs, oracle = loaded
+        runs, oracle, _ = loaded
         if os.path.abspath(config.normalize_by) in map(os.path.abspath, config.results):
             oracle = None  # already a column of its own
         per_instance = by_instance_markdown(runs, table["tasks"], oracle)

@@ -1,40 +1,14 @@
-"""Scripted proportional controllers for the seven RoboDesk tasks (the VP² protocol's "Training data": per-task
-proportional-controller scripts, run with Gaussian action noise for the training set and noise-free for the goals).
+"""Scripted proportional controllers for the seven RoboDesk tasks (the VP² protocol's per-task scripts, run with
+Gaussian action noise for training data and noise-free for task goals).
 
-Each script is a short list of fingertip waypoints computed from privileged simulator state (button, handle and
-block positions) and walked in order: every step the action is the gain times the remaining offset, clipped to
-[-1, 1] (one action unit moves the hand ~0.08 m per step, so a gain of 10 covers most of a short offset in one
-step), and the next waypoint starts once the fingertips are within its tolerance; the last one is held. The point
-controlled is the fingertips, not the end-effector site: the hand's tilt is not controlled by the action and varies
-from reset to reset, and the tips touch things ~5 cm beyond the site. The gripper stays closed (the narrowest hand)
-unless a waypoint opens it; the wrist stays still unless a waypoint turns the fingers across some axis.
+Each script is a short list of fingertip waypoints computed from privileged simulator state (button, handle and block
+positions), walked in order: every step the action is the gain times the remaining offset, clipped to [-1, 1]; the
+next waypoint starts once the fingertips are within its tolerance, and the last is held. The gripper stays closed and
+the wrist still unless a waypoint says otherwise.
 
-- push_{red,green,blue}: above the button, down through its top, then a gentle press held to the end.
-- open_slide: in front of the slide handle and to its left, into line with it (2 cm behind the bar's centre), then
-  along +x (the slide joint's axis). Pushing the slide is slow (its joint has 5 N of friction loss; the hand moves
-  ~0.036 m per step against it instead of ~0.08, as in the original RoboDesk), so the 0.35-0.55 m the slide must
-  travel rarely fit in one 15-step episode: the script needs ~23 steps.
-- open_drawer: fingers open across the handle's bar (wrist turned), down around it from above (it sits in front of
-  the desk top's edge), closed on it, then along -y (the drawer joint's axis). Pulling towards the robot folds the
-  elbow to near its joint limit; the controller's limit-aware IK (``sim_envs.robodesk_scene``) keeps the hand on
-  its line there, and a grasp 1.5 cm below the bar's centre keeps the bar between the pads through the pull.
-- flat_block_off_table: beside the block on its -x side, down to a low contact height, then along +x off the desk's
-  right edge. The ball lies at lower x and the upright block at higher y (reset y 0.785-0.835 against the flat
-  block's 0.635-0.705), so a straight push along x mostly leaves them alone. The push aims 1 cm below the desk top,
-  because the extending arm lifts the hand by ~3 cm towards the edge, enough to ride over the 3 cm block; its line is
-  the pushed face's centre moved across the face against the block's yaw (a push at the centre of a yawed face turns
-  it further, until the hand slips past it or it sweeps sideways into the upright block), and never closer to the
-  upright block's reset y than that block's half-width plus 3 cm.
-- upright_block_off_table: the 18 cm block (4.6 cm wide) topples from any push above ~2.3 cm (the desk's friction
-  is 1), and the hand cannot get that low wherever the flat block lies below its wrist, so it is grasped from above
-  and carried over the edge. Three things make the grasp hold (noise-free, 95 % of 300 instance seeds solved within
-  an episode; the push-or-grasp script before them 73 %): the fingers open level (across z), since the reset tilts
-  the hand 30-65° from vertical and fingers opening along x put one tip at the block's top edge, which toppled it
-  while closing; the tips go 3 cm beyond the pinch point along the fingers, so the block sits between the pads instead of
-  sliding out past the tips of the tilted fingers; and the carry adds 0.6 to the z action, because the position
-  servo (targets set from where the joints are) sags under the 0.38 kg block by about that much: without it the
-  hand stalled and the block dragged on the desk, tilted and slipped. The gripper opens once the block's centre is
-  3 cm beyond the edge.
+Invariants: a script's actions are a function of the simulator state it reads (the same reset, the same noise-free
+actions). How each task is solved, and why each waypoint is where it is (the slide's friction, the drawer's
+grasp, the flat block's push line, the upright block's grasp): docs/decisions/robodesk-scripts.md.
 """
 from __future__ import annotations
 
