@@ -1,16 +1,23 @@
-"""``data-gen``: collect trajectory datasets, build the benchmark task sets, inspect both."""
+"""``data-gen``: collect trajectory datasets, build the benchmark task sets, inspect both, and show every env."""
 from __future__ import annotations
 
 import argparse
 import sys
 
 import sim_envs  # noqa: F401  (GL backend before mujoco)
-from sim_envs.cli import add_config_arguments, config_from_arguments, console_script
+from sim_envs.cli import GalleryConfig, add_config_arguments, config_from_arguments, console_script, gallery
 
 from data_gen.collect import CollectConfig, CollectError, collect
 from data_gen.dataset import DatasetError
 from data_gen.inspection import InfoConfig, PreviewConfig, info, preview
 from data_gen.task_sets import TasksConfig, TaskSetError, build_tasks
+
+
+def scripted_policy_or_none(env_id: str):
+    """The env's noise-free script for the gallery, or None (random actions) where it has none."""
+    from data_gen.policies import NoiseConfig, make_policy, scripted_env_ids
+
+    return make_policy("scripted", env_id, NoiseConfig()) if env_id in scripted_env_ids() else None
 
 
 @console_script
@@ -25,6 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     add_config_arguments(commands.add_parser("info", help="summarise a dataset file"), InfoConfig, positional=("file",))
     add_config_arguments(commands.add_parser("preview", help="GIF of a demo, or a grid of several"), PreviewConfig,
                          positional=("file",))
+    add_config_arguments(commands.add_parser("gallery", help="a GIF of each registered env played by its noise-free "
+                                             "script (random actions where it has none), and a contact sheet"),
+                         GalleryConfig)
     args = parser.parse_args(argv)
     try:
         if args.command == "collect":
@@ -37,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
             info(config_from_arguments(InfoConfig, args))
         elif args.command == "preview":
             preview(config_from_arguments(PreviewConfig, args))
+        elif args.command == "gallery":
+            gallery(config_from_arguments(GalleryConfig, args), policy_for=scripted_policy_or_none)
     except KeyboardInterrupt:
         print("\ndata-gen: interrupted; finished episodes are kept, rerun the same command with --resume",
               file=sys.stderr)

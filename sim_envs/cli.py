@@ -21,7 +21,8 @@ class GalleryConfig:
     out: str = field(default="out/gallery", metadata={"help": "folder for one GIF per env and a contact sheet PNG"})
     envs: tuple[str, ...] = field(default=(), metadata={"help": "env ids to render (default: every registered id)"})
     steps: int = field(default=15, metadata={"help": "actions per GIF (the protocol's episode length is 15)"})
-    seed: int = field(default=0, metadata={"help": "reset seed and seed of the smooth random actions"})
+    seed: int = field(default=0, metadata={"help": "reset seed (and seed of the random actions of envs without a "
+                                                   "script)"})
     scale: int = field(default=3, metadata={"help": "upscale factor of the saved frames (64×64 is tiny on screen)"})
 
 
@@ -61,7 +62,10 @@ def write_text_atomically(path: str, text: str) -> None:
     write_atomically(path, write)
 
 
-def gallery(config: GalleryConfig) -> list[str]:
+def gallery(config: GalleryConfig, policy_for=None) -> list[str]:
+    """A GIF per env and a contact sheet of each env's first frame over its last. ``policy_for(env_id)`` gives the
+    policy to play (``reset(env, rng, index)``, ``act(env, observation)``: data_gen's scripted ones, so each task's
+    tile shows it solved), or None for smooth random actions."""
     import imageio.v2 as imageio
     from tqdm import tqdm
 
@@ -73,33 +77,39 @@ def gallery(config: GalleryConfig) -> list[str]:
     if config.steps <= 0:
         raise ValueError(f"steps must be > 0, got {config.steps}")
     os.makedirs(config.out, exist_ok=True)
-    written, first_frames = [], []
+    written, tiles = [], []
     for env_id in tqdm(env_ids, desc="rendering", unit="env"):
         env = sim_envs.make(env_id)
         observation, _ = env.reset(seed=config.seed)
         rng = np.random.default_rng(config.seed)
+        policy = policy_for(env_id) if policy_for else None
+        if policy is not None:
+            policy.reset(env, rng, 0)
+        random_actions = _smooth_random_actions(rng, config.steps, env.action_space.shape[0])
         frames = [observation["image"]]
         started = time.perf_counter()
-        for action in _smooth_random_actions(rng, config.steps, env.action_space.shape[0]):
-            observation, *_ = env.step(action.astype(np.float32))
+        for step in range(config.steps):
+            action = policy.act(env, observation) if policy is not None else random_actions[step]
+            observation, *_ = env.step(np.asarray(action, np.float32))
             frames.append(observation["image"])
         seconds = time.perf_counter() - started
         env.close()
         big = [np.kron(f, np.ones((config.scale, config.scale, 1), dtype=np.uint8)) for f in frames]
         path = os.path.join(config.out, env_id.replace("/", "_") + ".gif")
         write_atomically(path, lambda tmp: imageio.mimsave(tmp, big, duration=0.25, loop=0))
-        tqdm.write(f"{env_id:40s} {config.steps / seconds:6.1f} steps/s  -> {path}")
+        played = "scripted" if policy is not None else "random actions"
+        tqdm.write(f"{env_id:40s} {config.steps / seconds:6.1f} steps/s, {played}  -> {path}")
         written.append(path)
-        first_frames.append(frames[0])
-    columns = 4
-    rows = -(-len(first_frames) // columns)
-    sheet = np.full((rows * 64, columns * 64, 3), 255, np.uint8)
-    for i, frame in enumerate(first_frames):
+        tiles.append(np.concatenate([frames[0], frames[-1]], axis=0))
+    columns = 8
+    rows = -(-len(tiles) // columns)
+    sheet = np.full((rows * 128, columns * 64, 3), 255, np.uint8)
+    for i, tile in enumerate(tiles):
         r, c = divmod(i, columns)
-        sheet[r * 64:(r + 1) * 64, c * 64:(c + 1) * 64] = frame
+        sheet[r * 128:(r + 1) * 128, c * 64:(c + 1) * 64] = tile
     sheet_path = os.path.join(config.out, "contact_sheet.png")
     write_atomically(sheet_path, lambda tmp: imageio.imwrite(tmp, np.kron(sheet, np.ones((2, 2, 1), np.uint8))))
-    print(f"contact sheet of first frames: {sheet_path}")
+    print(f"contact sheet, each env's first frame over its last: {sheet_path}")
     return written
 
 
@@ -206,16 +216,12 @@ def main(argv: list[str] | None = None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     list_parser = commands.add_parser("list", help="print the registered benchmark env ids")
     list_parser.add_argument("--all", action="store_true", help="also the pretraining-corpus envs (dmc/, rs/, mw/)")
-    gallery_parser = commands.add_parser("gallery", help="render a short GIF of every registered env")
-    add_config_arguments(gallery_parser, GalleryConfig)
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
             import sim_envs
 
             print("\n".join(sim_envs.ENV_IDS + (sim_envs.CORPUS_ENV_IDS if args.all else ())))
-        else:
-            gallery(config_from_arguments(GalleryConfig, args))
     except (ValueError, RuntimeError) as error:
         print(f"sim-envs: error: {error}", file=sys.stderr)
         return 2

@@ -125,3 +125,18 @@ def test_preview_writes_a_gif_grid(two_worker_run, tmp_path):
     assert data_gen_main(["preview", two_worker_run, "--demo", "0", "1", "2", "--out", str(out), "--scale", "1"]) == 0
     frames = imageio.mimread(out)
     assert len(frames) == 21 and frames[0].shape[:2] == (128, 128)
+
+
+def test_the_gallery_plays_each_task_by_its_script_so_its_sheet_shows_the_task_solved(tmp_path):
+    """The RoboDesk tasks share one scene: played by random actions their tiles looked alike. Played by its script,
+    the red button's last frame shows the button pressed; an env without a script still gets random actions."""
+    import imageio.v2 as imageio
+
+    out = tmp_path / "gallery"
+    assert data_gen_main(["gallery", "--envs", "vp2/RoboDesk-PushRed-v1", "vp2/RoboDesk-PushBlue-v1",
+                          "--out", str(out)]) == 0
+    sheet = imageio.imread(out / "contact_sheet.png")  # 2× upscaled: each env a 128-wide, 256-tall column
+    red_first, red_last = sheet[:128, :128], sheet[128:256, :128]
+    blue_last = sheet[128:256, 128:256]
+    assert (out / "vp2_RoboDesk-PushRed-v1.gif").exists() and (out / "vp2_RoboDesk-PushBlue-v1.gif").exists()
+    assert np.abs(red_first.astype(int) - red_last).mean() > 1 and np.abs(red_last.astype(int) - blue_last).mean() > 1
