@@ -11,6 +11,7 @@ nav:
   - Datasets and task sets: datasets.md
   - Models and training: models.md
   - Evaluation: evaluation.md
+  - Evaluate your own model: your-model.md
   - Scale-out: scale-out.md
   - Results: results.md
   - Benchmarks: benchmarks.md

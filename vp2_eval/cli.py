@@ -8,6 +8,7 @@ import sim_envs  # noqa: F401  (GL backend before mujoco)
 from sim_envs.cli import add_config_arguments, config_from_arguments, console_script
 
 from data_gen.task_sets import TaskSetError
+from vp2_eval.api import ModelError
 from vp2_eval.results import ResultsError
 from vp2_eval.suites import DEFAULT_TASKS_DIR
 from vp2_eval.runner import RunConfig, run
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             config = config_from_arguments(RunConfig, args)
             written = run(config)
-            print(f"{len(written)} episodes appended to {config.out}")
+            print(f"{len(written)} episode{'' if len(written) == 1 else 's'} appended to {config.out}")
         elif args.command == "table":
             text, paths = write_table(config_from_arguments(TableConfig, args))
             print(text)
@@ -75,7 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nvp2-eval: interrupted; finished episodes are kept, rerun the same command to go on", file=sys.stderr)
         return 130
-    except (ValueError, ResultsError, TaskSetError) as error:
+    except (ValueError, ResultsError, TaskSetError) as error:  # bad input: named before the work starts
         print(f"vp2-eval: error: {error}", file=sys.stderr)
         return 2
+    except ModelError as error:  # a model that broke the contract at run time
+        print(f"vp2-eval: error: {error}", file=sys.stderr)
+        return 1
     return 0

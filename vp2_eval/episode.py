@@ -13,9 +13,9 @@ import numpy as np
 
 from data_gen.task_sets import TaskInstance
 from sim_envs.base import SimulationUnstableError
+from vp2_eval.api import CONTEXT_FRAMES  # the protocol's; a model may declare its own
 
 EPISODE_STEPS = 15  # agent steps; the first is a zero action
-CONTEXT_FRAMES = 2
 
 
 @dataclass
@@ -57,12 +57,14 @@ def judge(env, instance: TaskInstance) -> tuple[bool, float]:
 
 
 def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.random.Generator,
-                sync: Callable[[np.ndarray], None] | None = None, stop_at_success: bool = False) -> EpisodeResult:
+                sync: Callable[[np.ndarray], None] | None = None, stop_at_success: bool = False,
+                context_frames: int = CONTEXT_FRAMES) -> EpisodeResult:
     """``env`` is the unwrapped env of the instance's task. ``plan`` None acts uniformly at random (the floor).
     ``sync`` receives the simulator state before each plan (the oracle plays its samples from it).
     ``stop_at_success`` ends the episode at its first solved state: success counts at any step, so the success
     is the same as the full episode's, and the steps after it (the oracle's most expensive part) are saved; the
-    final score is then the score at that state."""
+    final score is then the score at that state. ``context_frames``: how many of the last frames each plan sees
+    (the model's own count; before there are that many, the first frame is repeated)."""
     env.reset(seed=instance.seed)
     env.set_state(instance.initial_state)
     zero = np.zeros(env.action_space.shape, np.float32)
@@ -87,7 +89,9 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
             else:
                 if sync is not None:
                     sync(env.get_state())
-                context = np.stack(frames[-CONTEXT_FRAMES:]).astype(np.float32) / 255.0
+                recent = frames[-context_frames:]
+                recent = [recent[0]] * (context_frames - len(recent)) + recent
+                context = np.stack(recent).astype(np.float32) / 255.0
                 start = time.perf_counter()
                 previous_plan, info = plan(context, previous_plan, action)
                 result.planning_seconds.append(time.perf_counter() - start)

@@ -162,7 +162,13 @@ def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | N
         factory = getattr(importlib.import_module(module_name), attribute)
     except (ImportError, AttributeError) as error:
         raise ValueError(f"model {spec!r}: cannot import it ({error})") from None
-    model = factory(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
+    try:
+        model = factory(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
+    except Exception as error:  # its own failure, or a constructor without the documented keywords: one line
+        from vp2_eval.api import ModelError
+
+        raise ModelError(f"model {spec}: {attribute}(env_id={env_id!r}, action_dim={action_dim}, "
+                         f"checkpoint={checkpoint!r}) raised {type(error).__name__}: {error}") from error
     if not callable(getattr(model, "predict", None)):
         raise ValueError(f"model {spec!r}: the object has no predict(context_frames, actions) method")
     return model

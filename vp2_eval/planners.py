@@ -8,15 +8,11 @@ last action repeated. CEM (samples, iterations, elite fraction) is the alternati
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable
 
 import numpy as np
 
-
-class PlanningModel(Protocol):
-    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """context (B, T, 64, 64, 3) in [0, 1], actions (B, N, A) with actions[:, 0] the action already taken
-        between the last two context frames -> (B, N, 64, 64, 3) in [0, 1], frame i the one after action i."""
+from vp2_eval.api import PlanningModel  # the contract (vp2_eval/api.py)
 
 
 CostFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (predicted (B, N, H, W, 3), goal (H, W, 3)) -> (B,)

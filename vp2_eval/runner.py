@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
+from vp2_eval.api import CONTEXT_FRAMES
 from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key, file_hash,
                               read_records, repair_tail, stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
@@ -141,9 +142,11 @@ def validate(config: RunConfig) -> list[str]:
 
     if config.robodesk_scoring not in SCORINGS:
         raise ValueError(f"robodesk-scoring: unknown {config.robodesk_scoring!r}; valid choices: {', '.join(SCORINGS)}")
-    for name in ("samples", "workers", "first_instances", "sampling_steps"):
+    for name in ("samples", "first_instances", "sampling_steps"):
         if getattr(config, name) < 0:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
+    if config.workers < 1:
+        raise ValueError(f"workers must be >= 1, got {config.workers}")
     return resolve_tasks(config.suite)
 
 
@@ -187,11 +190,20 @@ class TaskModel:
                                                  sampling_steps=config.sampling_steps or None,
                                                  precision=config.precision)
         elif config.model != "random":
+            from vp2_eval.api import CheckedModel
             from vp2_eval.models import load_user_model
 
-            path = checkpoint_for(config, task) if config.checkpoint else None
-            self.checkpoint_hash = checkpoint_hash(path) if path and os.path.isdir(path) else ""
-            self.model = load_user_model(config.model, task, action_dim, path)
+            # the checkpoint is opaque to vp2-eval: a file, a folder or none, passed as given; only the model reads it
+            if config.checkpoint and not os.path.exists(config.checkpoint):
+                raise ValueError(f"checkpoint {config.checkpoint!r} does not exist")
+            self.model = CheckedModel(load_user_model(config.model, task, action_dim, config.checkpoint or None),
+                                      name=config.model)
+            self.model.probe(action_dim, self.planner_config.horizon + 1)  # a broken model fails here, not mid-episode
+            self.checkpoint_hash = self.model.fingerprint()
+        if self.model is not None and not hasattr(self.model, "probe"):
+            from vp2_eval.api import CheckedModel
+
+            self.model = CheckedModel(self.model, name=config.model)  # ours are checked like anyone's
         planner = None if self.model is None else config.planner
         hashed_planner = asdict(self.planner_config) if planner else None
         if hashed_planner and hashed_planner.get("first_noise_scale") == EARLIER_FIRST_NOISE_SCALE:
@@ -282,8 +294,9 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
     config = contexts.config
     rng = episode_rng(task, instance.index, seed)
     start = time.perf_counter()
+    context = task_model.model.context_frames if task_model.model is not None else CONTEXT_FRAMES
     result = run_episode(env, instance, task_model.planner(instance.goal_image, rng), rng, task_model.sync,
-                         config.stop_at_success)
+                         config.stop_at_success, context)
     seconds = time.perf_counter() - start
     record = {
         "protocol_version": PROTOCOL_VERSION, "task": task, "instance": instance.index, "seed": seed,
