@@ -127,3 +127,53 @@ def test_a_missing_checkpoint_and_zero_workers_are_refused_before_the_work(plugi
     assert "checkpoint" in capsys.readouterr().err
     assert main(["run", "--model", "random", "--suite", TASK, "--workers", "0", "--out", str(plugins / "r.jsonl")]) == 2
     assert "workers must be >= 1, got 0" in capsys.readouterr().err
+
+
+VP2_MODEL = textwrap.dedent('''
+    import numpy as np
+
+    class CopyLastVP2:
+        """Written for VP²'s interface: constructed from its config's keywords, called with VP²'s batch dict."""
+        def __init__(self, n_past, planning_modalities, checkpoint_dir=None):
+            assert planning_modalities == ["rgb"]
+            self.num_context, self.base_prediction_modality = n_past, "rgb"
+            self.calls = 0
+        def __call__(self, batch):
+            video, actions = batch["video"], batch["actions"]
+            assert video.shape[1] == self.num_context and actions.shape[1] == self.num_context - 1 + 10
+            return {"rgb": np.repeat(video[:, -1:], actions.shape[1], axis=1)}
+        def close(self):
+            pass
+''')
+
+
+def test_a_model_written_for_vp2s_interface_runs_unchanged_from_its_config(tmp_path, monkeypatch):
+    (tmp_path / "vp2_style.py").write_text(VP2_MODEL)
+    (tmp_path / "model.yaml").write_text("_target_: vp2_style.CopyLastVP2\nn_past: 2\nplanning_modalities: [rgb]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "vp2.jsonl"
+    assert main(["run", "--model", "vp2:vp2_style:CopyLastVP2", "--model-config", str(tmp_path / "model.yaml"),
+                 "--suite", TASK, "--instances", "0", "--seeds", "1", "--samples", "4", "--workers", "1",
+                 "--no-progress", "--out", str(out)]) == 0
+    record = json.loads(out.read_text().splitlines()[0])
+    assert record["model"] == "vp2:vp2_style:CopyLastVP2" and record["steps_played"] == 15
+
+
+def test_a_model_config_without_a_vp2_model_is_refused(plugins, capsys):
+    assert run_model(plugins, "Good", "--model-config", "x.yaml") == 2
+    assert "model-config: only for a VP²-interface model" in capsys.readouterr().err
+
+
+def test_a_model_an_installed_package_registers_is_found_by_its_name(plugins, capsys):
+    """A package registers its model under the vp2_eval.models entry-point group; vp2-eval lists it and runs it
+    by name. (A dist-info folder on sys.path is what pip installs.)"""
+    info = plugins / "plugdist-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: plugdist\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[vp2_eval.models]\ngood-model = plugs:Good\n")
+    assert main(["models"]) == 0
+    assert "good-model = plugs:Good" in capsys.readouterr().out
+    out = plugins / "named.jsonl"
+    assert main(["run", "--model", "good-model", "--suite", TASK, "--instances", "0", "--seeds", "1", "--samples", "4",
+                 "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    assert json.loads(out.read_text().splitlines()[0])["checkpoint_hash"] == "good:None"

@@ -42,9 +42,20 @@ def main(argv: list[str] | None = None) -> int:
     add_config_arguments(commands.add_parser("diagnose", help="where planning with a model falls short: its "
                                              "planning calls against the simulator's", description=DiagnoseConfig.__doc__),
                          DiagnoseConfig)
+    commands.add_parser("models", help="the models --model accepts: built-in, and those installed packages register "
+                        "(entry points of the group vp2_eval.models)")
     args = parser.parse_args(argv)
     try:
-        if args.command == "run":
+        if args.command == "models":
+            from vp2_eval.models import ENTRY_POINT_GROUP, installed_models
+            from vp2_eval.runner import BUILTIN_MODELS
+
+            print("built in: " + ", ".join(BUILTIN_MODELS))
+            installed = installed_models()
+            print(f"installed ({ENTRY_POINT_GROUP} entry points): "
+                  + (", ".join(f"{name} = {spec}" for name, spec in installed.items()) or "none"))
+            print("or any package.module:Class, or vp2:package.module:Class with --model-config (VP²'s interface)")
+        elif args.command == "run":
             config = config_from_arguments(RunConfig, args)
             written = run(config)
             print(f"{len(written)} episode{'' if len(written) == 1 else 's'} appended to {config.out}")

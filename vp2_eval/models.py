@@ -153,15 +153,8 @@ class WorldModelPlanningModel:
 def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | None):
     """``my_pkg.module:MyModel``: the class is called as MyModel(env_id=..., action_dim=..., checkpoint=...) and must
     have ``predict(context_frames, actions) -> frames`` (see examples/)."""
-    import importlib
-
-    module_name, _, attribute = spec.partition(":")
-    if not module_name or not attribute:
-        raise ValueError(f"model {spec!r}: a user model is given as package.module:ClassName")
-    try:
-        factory = getattr(importlib.import_module(module_name), attribute)
-    except (ImportError, AttributeError) as error:
-        raise ValueError(f"model {spec!r}: cannot import it ({error})") from None
+    factory = _import_factory(spec)
+    attribute = spec.partition(":")[2]
     try:
         model = factory(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
     except Exception as error:  # its own failure, or a constructor without the documented keywords: one line
@@ -172,3 +165,96 @@ def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | N
     if not callable(getattr(model, "predict", None)):
         raise ValueError(f"model {spec!r}: the object has no predict(context_frames, actions) method")
     return model
+
+
+VP2_PREFIX = "vp2:"  # --model vp2:pkg.module:Class: a model written for VP²'s own interface
+
+
+def read_model_config(path: str) -> dict:
+    """Keyword arguments for a VP² model's constructor: a YAML (as VP²'s hydra configs), JSON or TOML mapping."""
+    if not path:
+        return {}
+    if not os.path.isfile(path):
+        raise ValueError(f"model-config: no such file {path}")
+    with open(path, "rb") as f:
+        if path.endswith((".yaml", ".yml")):
+            try:
+                import yaml
+            except ImportError:
+                raise ValueError("model-config: a YAML file needs PyYAML (pip install pyyaml); or give JSON or TOML")
+            data = yaml.safe_load(f)
+        elif path.endswith(".toml"):
+            import tomllib
+
+            data = tomllib.load(f)
+        elif path.endswith(".json"):
+            import json
+
+            data = json.load(f)
+        else:
+            raise ValueError(f"model-config: {path} is not .yaml, .yml, .json or .toml")
+    if not isinstance(data, dict):
+        raise ValueError(f"model-config: {path} holds a {type(data).__name__}, not a mapping of keyword arguments")
+    data.pop("_target_", None)  # hydra's class path: the --model spec names the class
+    return data
+
+
+class VP2InterfaceModel:
+    """A model written for VP²'s own interface (its ``VideoPredictionModel``: ``model(batch) -> predictions``),
+    evaluated unchanged. The batch is VP²'s: ``video`` (B, num_context, 64, 64, 3) in [0, 1], ``actions``
+    (B, num_context - 1 + horizon, A), ``state_obs`` (empty: only the simulator reads it); the predictions' ``rgb``
+    (B, T, 64, 64, 3), numpy or torch, frame i the one after action i, as this package's contract."""
+
+    def __init__(self, spec: str, env_id: str, action_dim: int, checkpoint: str | None, config_path: str = ""):
+        kwargs = read_model_config(config_path)
+        if checkpoint:
+            kwargs["checkpoint_dir"] = checkpoint  # VP²'s models take their weights as checkpoint_dir
+        factory = _import_factory(spec)
+        try:
+            self.model = factory(**kwargs)
+        except Exception as error:
+            from vp2_eval.api import ModelError
+
+            raise ModelError(f"model {VP2_PREFIX}{spec}: {spec.partition(':')[2]}(**{sorted(kwargs)}) from "
+                             f"{config_path or 'no --model-config'} raised {type(error).__name__}: {error}") from error
+        if not callable(self.model):
+            raise ValueError(f"model {VP2_PREFIX}{spec}: the object is not callable as VP²'s model(batch)")
+        self.context_frames = int(getattr(self.model, "num_context", 2))
+        self.name = VP2_PREFIX + spec
+
+    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        predictions = self.model({"video": context_frames, "actions": actions, "state_obs": []})
+        if not isinstance(predictions, dict) or "rgb" not in predictions:
+            from vp2_eval.api import ModelError
+
+            raise ModelError(f"model {self.name}: VP²'s model(batch) must return a dict with 'rgb'; got "
+                             f"{type(predictions).__name__}")
+        rgb = predictions["rgb"]
+        rgb = rgb.detach().cpu().numpy() if hasattr(rgb, "detach") else rgb
+        return np.asarray(rgb)
+
+    def close(self) -> None:
+        if callable(getattr(self.model, "close", None)):
+            self.model.close()
+
+
+def _import_factory(spec: str):
+    import importlib
+
+    module_name, _, attribute = spec.partition(":")
+    if not module_name or not attribute:
+        raise ValueError(f"model {spec!r}: a user model is given as package.module:ClassName")
+    try:
+        return getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f"model {spec!r}: cannot import it ({error})") from None
+
+
+ENTRY_POINT_GROUP = "vp2_eval.models"  # a package registers its model as NAME = "pkg.module:Class"
+
+
+def installed_models() -> dict[str, str]:
+    """Models other packages register under the entry-point group: name -> ``pkg.module:Class``."""
+    from importlib.metadata import entry_points
+
+    return {point.name: point.value for point in entry_points(group=ENTRY_POINT_GROUP)}

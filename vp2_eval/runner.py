@@ -36,6 +36,9 @@ class RunConfig:
     checkpoint: str = field(default="", metadata={
         "help": "adapted world-model checkpoint, or a folder of them per action space "
                 f"({', '.join(CHECKPOINT_FAMILIES.values())}); for adaworld, action-agnostic and user models"})
+    model_config: str = field(default="", metadata={
+        "help": "with --model vp2:pkg.module:Class, the YAML / JSON / TOML of its constructor's keyword arguments "
+                "(VP²'s own model config; --checkpoint, if given, becomes its checkpoint_dir)"})
     suite: tuple[str, ...] = field(default=("vp2",), metadata={
         "help": f"suites ({', '.join(SUITES)}) and/or task ids to run"})
     instances: tuple[int, ...] = field(default=(), metadata={"help": "instance indices to run (default: all)"})
@@ -122,9 +125,14 @@ def scoring_of(config: RunConfig, task: str) -> str:
 
 
 def validate(config: RunConfig) -> list[str]:
-    if config.model not in BUILTIN_MODELS and ":" not in config.model:
-        raise ValueError(f"unknown model {config.model!r}; valid choices: {', '.join(BUILTIN_MODELS)}, "
-                         "or package.module:Class")
+    from vp2_eval.models import installed_models
+
+    installed = installed_models()
+    if config.model not in BUILTIN_MODELS and config.model not in installed and ":" not in config.model:
+        raise ValueError(f"unknown model {config.model!r}; valid choices: {', '.join([*BUILTIN_MODELS, *installed])}, "
+                         "package.module:Class, or vp2:package.module:Class (a model of VP²'s own interface)")
+    if config.model_config and not config.model.startswith("vp2:"):
+        raise ValueError("model-config: only for a VP²-interface model (--model vp2:package.module:Class)")
     if config.planner not in PLANNERS:
         raise ValueError(f"unknown planner {config.planner!r}; valid choices: {', '.join(PLANNERS)}")
     if config.cost not in COSTS:
@@ -191,13 +199,18 @@ class TaskModel:
                                                  precision=config.precision)
         elif config.model != "random":
             from vp2_eval.api import CheckedModel
-            from vp2_eval.models import load_user_model
+            from vp2_eval.models import VP2_PREFIX, VP2InterfaceModel, installed_models, load_user_model
 
             # the checkpoint is opaque to vp2-eval: a file, a folder or none, passed as given; only the model reads it
             if config.checkpoint and not os.path.exists(config.checkpoint):
                 raise ValueError(f"checkpoint {config.checkpoint!r} does not exist")
-            self.model = CheckedModel(load_user_model(config.model, task, action_dim, config.checkpoint or None),
-                                      name=config.model)
+            if config.model.startswith(VP2_PREFIX):
+                user_model = VP2InterfaceModel(config.model.removeprefix(VP2_PREFIX), task, action_dim,
+                                               config.checkpoint or None, config.model_config)
+            else:  # a registered name (entry point) or package.module:Class
+                spec = installed_models().get(config.model, config.model)
+                user_model = load_user_model(spec, task, action_dim, config.checkpoint or None)
+            self.model = CheckedModel(user_model, name=config.model)
             self.model.probe(action_dim, self.planner_config.horizon + 1)  # a broken model fails here, not mid-episode
             self.checkpoint_hash = self.model.fingerprint()
         if self.model is not None and not hasattr(self.model, "probe"):
@@ -215,6 +228,8 @@ class TaskModel:
         if task.startswith("vp2/RoboDesk-") and "BlockOffTable" in task and config.robodesk_scoring == "vp2":
             # the only tasks the scoring changes; earlier records were scored strictly and hash as strict runs do
             hashed["scoring"] = "vp2"
+        if config.model_config:  # a VP² model's constructor arguments shape its episodes too
+            hashed["model_config"] = file_hash(config.model_config)
         self.config_hash = stable_hash(hashed)
 
     def planner(self, goal_image: np.ndarray, rng: np.random.Generator):
