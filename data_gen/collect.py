@@ -180,10 +180,16 @@ def _content(config: CollectConfig) -> dict:
 def _prepare_output(config: CollectConfig, parts_dir: str) -> bool:
     """Check --resume/--overwrite against what is on disk; True when the output is already complete."""
     content = _content(config)
+    if os.path.isdir(parts_dir) and not any(name == RUN_FILE or name.endswith(".hdf5") and not name.startswith(".tmp-")
+                                            for name in os.listdir(parts_dir)):
+        # no run record and no shard: a finished merge killed before removing its folder, or a start that failed
+        # before its run record was in place (a full disk): nothing to resume there
+        shutil.rmtree(parts_dir)
     if os.path.exists(config.out) and not os.path.isdir(parts_dir):
         if config.overwrite:
             os.unlink(config.out)
         elif config.resume:
+            dataset.remove_stale_temporaries(None, config.out)  # a merge killed before its rename left one
             with dataset.open_dataset(config.out) as f:
                 recorded = dataset.file_attributes(f).get("collection", {})
             _check_same_content(recorded, content, config.out)
@@ -204,7 +210,7 @@ def _prepare_output(config: CollectConfig, parts_dir: str) -> bool:
             except (OSError, json.JSONDecodeError) as error:
                 raise dataset.DatasetError(f"{run_file}: unreadable run record ({error})") from None
             _check_same_content(recorded, content, parts_dir)
-            dataset.remove_stale_temporaries(parts_dir)
+            dataset.remove_stale_temporaries(parts_dir, config.out)
             return False
     os.makedirs(parts_dir)
     tmp = os.path.join(parts_dir, RUN_FILE + ".tmp")

@@ -58,11 +58,19 @@ def _write_episode_group(group: h5py.Group, episode: Episode) -> None:
 
 
 def _atomic_h5(path: str):
-    """A temporary HDF5 file beside ``path``; call ``commit()`` to rename it into place."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".hdf5")
+    """A temporary HDF5 file beside ``path``, named after it (``.tmp-<name>-…``); ``_commit`` renames it into place."""
+    directory, name = os.path.split(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".tmp-{name}-", suffix=".hdf5")
     os.close(fd)
     return tmp
+
+
+def _commit(tmp: str, path: str) -> None:
+    """Rename into place with the permissions a plain ``open`` gives (mkstemp's are owner-only: 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
 
 
 def write_shard(parts_dir: str, episode: Episode) -> str:
@@ -71,7 +79,7 @@ def write_shard(parts_dir: str, episode: Episode) -> str:
     try:
         with h5py.File(tmp, "w") as f:
             _write_episode_group(f.create_group("episode"), episode)
-        os.replace(tmp, path)
+        _commit(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -94,10 +102,17 @@ def finished_indices(parts_dir: str) -> set[int]:
     return done
 
 
-def remove_stale_temporaries(parts_dir: str) -> None:
-    for name in os.listdir(parts_dir):
+def remove_stale_temporaries(parts_dir: str | None, out_path: str | None = None) -> None:
+    """The temporary files a killed run left: every ``.tmp-*`` in ``parts_dir``, and beside ``out_path`` the ones
+    named after it (a merge killed before its rename)."""
+    for name in os.listdir(parts_dir) if parts_dir else ():
         if name.startswith(".tmp-"):
             os.unlink(os.path.join(parts_dir, name))
+    if out_path:
+        directory, base = os.path.split(os.path.abspath(out_path))
+        for name in os.listdir(directory):
+            if name.startswith(f".tmp-{base}-"):
+                os.unlink(os.path.join(directory, name))
 
 
 def validation_demos(count: int) -> np.ndarray:
@@ -124,7 +139,7 @@ def merge_shards(parts_dir: str, out_path: str, count: int, attributes: dict) ->
             mask.create_dataset("train", data=names[~held_out])
             mask.create_dataset("valid", data=names[held_out])
             data.attrs["total"] = int(sum(data[f"demo_{i}"].attrs["num_samples"] for i in range(count)))
-        os.replace(tmp, out_path)
+        _commit(tmp, out_path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

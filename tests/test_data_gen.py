@@ -140,3 +140,24 @@ def test_the_gallery_plays_each_task_by_its_script_so_its_sheet_shows_the_task_s
     blue_last = sheet[128:256, 128:256]
     assert (out / "vp2_RoboDesk-PushRed-v1.gif").exists() and (out / "vp2_RoboDesk-PushBlue-v1.gif").exists()
     assert np.abs(red_first.astype(int) - red_last).mean() > 1 and np.abs(red_last.astype(int) - blue_last).mean() > 1
+
+
+def test_leftovers_of_killed_or_failed_runs_never_block_a_retry_and_files_are_readable_by_others(tmp_path):
+    """An empty .parts/ (a finished merge killed before removing it), a .parts/ holding only a half-written run
+    record (a start on a full disk), and a merge's temporary file beside the output: none makes a retry or --resume
+    refuse, and --resume removes the temporary. The output is created per the umask (0644 here), not mkstemp's 0600."""
+    out = str(tmp_path / "push.hdf5")
+    os.makedirs(out + ".parts")
+    with open(os.path.join(out + ".parts", "run.json.tmp"), "w") as f:
+        f.write('{"episo')
+    old_umask = os.umask(0o022)
+    try:
+        assert data_gen_main([*COLLECT, "--episodes", "1", "--workers", "1", "--out", out]) == 0
+    finally:
+        os.umask(old_umask)
+    assert os.stat(out).st_mode & 0o777 == 0o644
+    os.makedirs(out + ".parts")  # left empty by a kill after a complete merge
+    leftover = tmp_path / ".tmp-push.hdf5-killedmerge.hdf5"
+    leftover.write_bytes(b"\0" * 1024)
+    assert data_gen_main([*COLLECT, "--episodes", "1", "--workers", "1", "--out", out, "--resume"]) == 0
+    assert not os.path.exists(out + ".parts") and not leftover.exists()

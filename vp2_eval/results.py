@@ -31,10 +31,12 @@ def file_hash(path: str) -> str:
     return digest.hexdigest()[:16]
 
 
-def read_records(path: str, allow_partial: bool = False, skipped: list[str] | None = None) -> list[dict]:
+def read_records(path: str, allow_partial: bool = False, skipped: list[str] | None = None,
+                 line_numbers: list[int] | None = None) -> list[dict]:
     """Every record of a results file; anything unreadable is an error naming the line. A last line cut short (a
     writer killed mid-line, a copy in progress) is an error too, unless ``allow_partial``: then it is left out and
-    named in ``skipped``. The file is never changed here: only the writer repairs it (``repair_tail``)."""
+    named in ``skipped``. The file is never changed here: only the writer repairs it (``repair_tail``).
+    ``line_numbers`` receives each record's line."""
     if not os.path.exists(path):
         return []
     with open(path, "rb") as f:
@@ -67,6 +69,8 @@ def read_records(path: str, allow_partial: bool = False, skipped: list[str] | No
             raise ResultsError(f"{path}: line {number} is from protocol version {record['protocol_version']}; this "
                                f"package runs version {PROTOCOL_VERSION}")
         records.append(record)
+        if line_numbers is not None:
+            line_numbers.append(number)
     return records
 
 
@@ -128,3 +132,49 @@ def cpu_from_cpuinfo(text: str) -> str:
 
 def episode_key(record: dict) -> tuple[str, int, int]:
     return record["task"], int(record["instance"]), int(record["seed"])
+
+
+class WriterLock:
+    """One ``vp2-eval run`` per results file: an exclusive advisory lock (flock) on ``<out>.lock`` for the whole run,
+    which also names its holder. A second run on the same file refuses at once, naming the holder's pid and host."""
+
+    def __init__(self, out: str):
+        self.path, self.handle = out + ".lock", None
+
+    def __enter__(self) -> "WriterLock":
+        import fcntl
+        import socket
+
+        handle = open(self.path, "a+")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            handle.close()
+            raise ResultsError(f"{self.path[:-5]} is being written by another vp2-eval run ({holder}); wait for it "
+                               "to end, or give this run another --out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        handle.flush()
+        self.handle = handle
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.handle is not None:
+            self.handle.close()  # releases the lock; the file stays (removing it would race a newcomer)
+            self.handle = None
+
+
+def check_unique_episodes(path: str, records: list[dict], line_numbers: list[int]) -> None:
+    """One record per (task, instance, seed, configuration): a repeat means two writers, and counting both would
+    weigh that episode twice."""
+    seen: dict[tuple, int] = {}
+    for number, record in zip(line_numbers, records):
+        key = (*episode_key(record), record.get("config_hash"))
+        if key in seen:
+            raise ResultsError(f"{path}: line {number} repeats line {seen[key]} ({record['task']} instance "
+                               f"{record['instance']} seed {record['seed']}, the same configuration): two runs wrote "
+                               "this file; keep one of the two lines")
+        seen[key] = number

@@ -11,8 +11,8 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from vp2_eval.api import CONTEXT_FRAMES
-from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key, file_hash,
-                              read_records, repair_tail, stable_hash)
+from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, WriterLock, append_record, cpu_model, episode_key,
+                              file_hash, read_records, repair_tail, stable_hash)
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
 
 BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "action-agnostic", "optical-flow")
@@ -376,7 +376,34 @@ def check_same_instances(existing: list[dict], task: str, instances: list, out: 
 
 
 def run(config: RunConfig) -> list[dict]:
-    """Every missing episode of the run; returns the records written now."""
+    """Every missing episode of the run; returns the records written now. One run per results file at a time
+    (``WriterLock``); the output is checked writable before any episode."""
+    tasks = validate(config)
+    check_writable(config.out)
+    with WriterLock(config.out):
+        return _run_locked(config, tasks)
+
+
+def check_writable(out: str) -> None:
+    """Before any episode: the results file (and its folder, and the GIF folder beside it) can be written."""
+    folder = os.path.dirname(os.path.abspath(out))
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"out: cannot create the folder {folder} ({error.strerror})") from None
+    try:  # a real write: permissions alone miss a read-only file system, and root passes every permission check
+        import tempfile
+
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".tmp-writable-"):
+            pass
+        if os.path.exists(out):
+            with open(out, "a"):
+                pass
+    except OSError as error:
+        raise ValueError(f"out: {out} cannot be written ({error.strerror}); give another --out") from None
+
+
+def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
     from functools import partial
 
     from tqdm import tqdm
@@ -384,7 +411,6 @@ def run(config: RunConfig) -> list[dict]:
     from data_gen.task_sets import load_task_file
     from sim_envs import parallel
 
-    tasks = validate(config)
     repair_tail(config.out)
     existing = read_records(config.out)
     done = {episode_key(r): r for r in existing}

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vp2_eval.aggregate_interval import IntervalConfig, aggregate_interval, difference_interval, too_few_instances
-from vp2_eval.results import ResultsError, read_records
+from vp2_eval.results import ResultsError, check_unique_episodes, read_records
 from vp2_eval.suites import resolve_tasks
 
 
@@ -120,7 +120,10 @@ def chosen_records(path: str, instances: tuple[int, ...], left_out: frozenset[st
                    allow_partial: bool = False, skipped: list[str] | None = None) -> list[dict]:
     """A results file's records, only those of ``instances`` when given, none of the ``left_out`` tasks (a cut-short
     last line: see ``read_records``)."""
-    records = [r for r in read_records(path, allow_partial, skipped) if r["task"] not in left_out]
+    lines: list[int] = []
+    records = read_records(path, allow_partial, skipped, lines)
+    check_unique_episodes(path, records, lines)
+    records = [r for r in records if r["task"] not in left_out]
     if instances:
         wanted = set(instances)
         records = [r for r in records if int(r["instance"]) in wanted]
