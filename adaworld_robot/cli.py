@@ -6,11 +6,9 @@ import sys
 from dataclasses import MISSING, fields
 
 from adaworld_robot import applications, curves, evaluation
-from adaworld_robot.checkpoints import CheckpointError
-from adaworld_robot.data import DataError
 from adaworld_robot.distributed import Distributed
 from adaworld_robot.recipes import AdaptRun, LAMRun, RolloutRun, WorldModelRun
-from adaworld_robot.train import TrainConfig, TrainingError
+from adaworld_robot.train import TrainConfig
 
 
 def add_config_arguments(parser: argparse.ArgumentParser, config_type, overrides: dict | None = None,
@@ -113,9 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nadaworld-robot: interrupted; continue with the same command and --resume", file=sys.stderr)
         return 130
-    except (ValueError, DataError, CheckpointError, TrainingError) as error:
+    except ValueError as error:  # bad input (DataError, CheckpointError, ...): named before the work starts
         print(f"adaworld-robot: error: {error}", file=sys.stderr)
         return 2
+    except RuntimeError as error:  # a failure at run time (TrainingError)
+        print(f"adaworld-robot: error: {error}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -7,10 +7,9 @@ import sys
 import sim_envs  # noqa: F401  (GL backend before mujoco)
 from sim_envs.cli import GalleryConfig, add_config_arguments, config_from_arguments, console_script, gallery
 
-from data_gen.collect import CollectConfig, CollectError, collect
-from data_gen.dataset import DatasetError
+from data_gen.collect import CollectConfig, collect
 from data_gen.inspection import InfoConfig, PreviewConfig, info, preview
-from data_gen.task_sets import TasksConfig, TaskSetError, build_tasks
+from data_gen.task_sets import TasksConfig, build_tasks
 
 
 def scripted_policy_or_none(env_id: str):
@@ -53,7 +52,10 @@ def main(argv: list[str] | None = None) -> int:
         print("\ndata-gen: interrupted; finished episodes are kept, rerun the same command with --resume",
               file=sys.stderr)
         return 130
-    except (ValueError, CollectError, DatasetError, TaskSetError) as error:
+    except ValueError as error:  # bad input (DatasetError, TaskSetError, ...): named before the work starts
         print(f"data-gen: error: {error}", file=sys.stderr)
         return 2
+    except RuntimeError as error:  # a failure at run time (CollectError: episodes that failed)
+        print(f"data-gen: error: {error}", file=sys.stderr)
+        return 1
     return 0

@@ -222,9 +222,12 @@ def main(argv: list[str] | None = None) -> int:
             import sim_envs
 
             print("\n".join(sim_envs.ENV_IDS + (sim_envs.CORPUS_ENV_IDS if args.all else ())))
-    except (ValueError, RuntimeError) as error:
+    except ValueError as error:  # bad input
         print(f"sim-envs: error: {error}", file=sys.stderr)
         return 2
+    except RuntimeError as error:  # a failure at run time (the GL backend, a blank frame)
+        print(f"sim-envs: error: {error}", file=sys.stderr)
+        return 1
     return 0
 
 

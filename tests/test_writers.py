@@ -58,3 +58,26 @@ def test_a_table_refuses_a_results_file_holding_one_episode_twice(tmp_path):
     path.write_text("\n".join(json.dumps(r) for r in (record, dict(record, seed=2), record)) + "\n")
     with pytest.raises(ResultsError, match=r"twice.jsonl: line 3 repeats line 1 \(.* instance 0 seed 1"):
         build_table(TableConfig(results=(str(path),)))
+
+
+def test_a_full_disk_is_one_line_keeps_every_whole_record_and_the_same_command_resumes(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from vp2_eval.results import read_records
+
+    out = str(tmp_path / "r.jsonl")
+    command = ["run", "--model", "random", "--suite", TASK, "--first-instances", "3", "--seeds", "1", "--no-progress",
+               "--out", out]
+    assert main([*command[:5], "--first-instances", "2", *command[7:]]) == 0
+    real_fsync = os.fsync
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(os, "fsync", full)
+    assert main(command) == 1
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and f"vp2-eval: error: {out}: No space left on device" in error
+    assert "rerun the same command" in error
+    assert len(read_records(out)) == 2  # the cut line is gone; no --allow-partial needed
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert main(command) == 0 and len(read_records(out)) == 3

@@ -7,9 +7,6 @@ import sys
 import sim_envs  # noqa: F401  (GL backend before mujoco)
 from sim_envs.cli import add_config_arguments, config_from_arguments, console_script
 
-from data_gen.task_sets import TaskSetError
-from vp2_eval.api import ModelError
-from vp2_eval.results import ResultsError
 from vp2_eval.suites import DEFAULT_TASKS_DIR
 from vp2_eval.runner import RunConfig, run
 from vp2_eval.tables import TableConfig, write_table
@@ -87,10 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nvp2-eval: interrupted; finished episodes are kept, rerun the same command to go on", file=sys.stderr)
         return 130
-    except (ValueError, ResultsError, TaskSetError) as error:  # bad input: named before the work starts
+    except ValueError as error:  # bad input (ResultsError, TaskSetError, ...): named before the work starts
         print(f"vp2-eval: error: {error}", file=sys.stderr)
         return 2
-    except ModelError as error:  # a model that broke the contract at run time
+    except RuntimeError as error:  # a failure at run time (ModelError: a model that broke the contract; a worker)
         print(f"vp2-eval: error: {error}", file=sys.stderr)
+        return 1
+    except OSError as error:  # a full disk, a folder gone: finished episodes are kept, the same command resumes
+        print(f"vp2-eval: error: {error.filename or 'writing'}: {error.strerror}; finished episodes are kept, "
+              "rerun the same command to go on", file=sys.stderr)
         return 1
     return 0

@@ -98,10 +98,16 @@ def repair_tail(path: str) -> None:
 def append_record(path: str, record: dict) -> None:
     """One line, flushed and fsynced: a kill leaves either the whole line or an unterminated fragment."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    line = json.dumps(record, sort_keys=True) + "\n"
     with open(path, "a") as f:
-        f.write(json.dumps(record, sort_keys=True) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+        start = f.tell()
+        try:
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
+        except OSError as error:  # a full disk: cut the partial line away, keep every whole record before it
+            f.truncate(start)
+            raise OSError(error.errno, f"{error.strerror}; {start} bytes of whole records kept", path) from None
 
 
 @functools.cache
