@@ -81,3 +81,14 @@ def test_a_full_disk_is_one_line_keeps_every_whole_record_and_the_same_command_r
     assert len(read_records(out)) == 2  # the cut line is gone; no --allow-partial needed
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert main(command) == 0 and len(read_records(out)) == 3
+
+
+def test_a_resumed_run_removes_the_temporary_gifs_a_killed_one_left(tmp_path):
+    out = str(tmp_path / "r.jsonl")
+    assert main(["run", "--model", "random", "--suite", TASK, "--instances", "0", "--seeds", "1", "--no-progress",
+                 "--out", out]) == 0
+    stale = tmp_path / "r.episodes" / ".tmp-RoboDesk-PushRed-v1_best.gif-killed.gif"
+    stale.write_bytes(b"GIF89a")
+    assert main(["run", "--model", "random", "--suite", TASK, "--instances", "0", "1", "--seeds", "1",
+                 "--no-progress", "--out", out]) == 0
+    assert not stale.exists() and (tmp_path / "r.episodes" / "index.json").exists()

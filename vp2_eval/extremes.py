@@ -4,6 +4,8 @@ without storing a GIF per episode (a full protocol run has a thousand).
 
 Ranking: a solved episode beats an unsolved one, then the lower best score (closer to the goal) wins; ties keep the
 earlier episode. ``index.json`` records which episode each GIF shows, so a resumed run goes on comparing against it.
+The GIFs are written before the episode's record: a kill between the two leaves the episode to be played again,
+never an index that names a better or worse episode than the records hold.
 """
 from __future__ import annotations
 
@@ -31,6 +33,10 @@ class ExtremeEpisodes:
         self.folder = episodes_folder(results_path)
         self.index_path = os.path.join(self.folder, "index.json")
         self.index: dict[str, dict[str, dict]] = {}
+        if os.path.isdir(self.folder):  # the temporary GIFs and index of a killed run
+            for name in os.listdir(self.folder):
+                if name.startswith(".tmp-"):
+                    os.unlink(os.path.join(self.folder, name))
         if os.path.exists(self.index_path):
             with open(self.index_path) as f:
                 self.index = json.load(f)

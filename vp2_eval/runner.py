@@ -453,13 +453,13 @@ def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
             record, result = outcome
             if config.backend == "ray":  # locally, TaskContexts checked before the task's first episode
                 check_same_config(existing, task, record["config_hash"], config.out)
+            if extremes is not None:  # before the record: a kill between the two leaves the episode to be rerun,
+                extremes.update(record, result, instance.goal_image)  # never an index naming an unrecorded one
             append_record(config.out, record)
             written.append(record)
             if config.gif and result.executed:  # an episode that diverged at once has no frames
                 name = f"{task.split('/')[-1]}_i{instance.index:03d}_s{seed}.gif"
                 write_episode_gif(os.path.join(config.gif, name), result, instance.goal_image)
-            if extremes is not None:
-                extremes.update(record, result, instance.goal_image)
             successes.append(record["success"])
             bar.set_postfix(success_pct=f"{100.0 * np.mean(successes):.1f}")
             bar.update(1)
