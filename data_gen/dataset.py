@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
+from sim_envs.cli import replace_with_default_mode
+
 FORMAT = "adaworld-robot/trajectories"
 FORMAT_VERSION = 1
 VALID_FRACTION = 0.1
@@ -58,19 +60,12 @@ def _write_episode_group(group: h5py.Group, episode: Episode) -> None:
 
 
 def _atomic_h5(path: str):
-    """A temporary HDF5 file beside ``path``, named after it (``.tmp-<name>-…``); ``_commit`` renames it into place."""
+    """A temporary HDF5 file beside ``path``, named after it (``.tmp-<name>-…``); ``replace_with_default_mode``
+    renames it into place."""
     directory, name = os.path.split(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".tmp-{name}-", suffix=".hdf5")
     os.close(fd)
     return tmp
-
-
-def _commit(tmp: str, path: str) -> None:
-    """Rename into place with the permissions a plain ``open`` gives (mkstemp's are owner-only: 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
 
 
 def write_shard(parts_dir: str, episode: Episode) -> str:
@@ -79,7 +74,7 @@ def write_shard(parts_dir: str, episode: Episode) -> str:
     try:
         with h5py.File(tmp, "w") as f:
             _write_episode_group(f.create_group("episode"), episode)
-        _commit(tmp, path)
+        replace_with_default_mode(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -139,7 +134,7 @@ def merge_shards(parts_dir: str, out_path: str, count: int, attributes: dict) ->
             mask.create_dataset("train", data=names[~held_out])
             mask.create_dataset("valid", data=names[held_out])
             data.attrs["total"] = int(sum(data[f"demo_{i}"].attrs["num_samples"] for i in range(count)))
-        _commit(tmp, out_path)
+        replace_with_default_mode(tmp, out_path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -45,13 +45,18 @@ def write_atomically(path: str, write) -> None:
     os.close(fd)
     try:
         write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        replace_with_default_mode(tmp, path)
     except BaseException:
         os.unlink(tmp)
         raise
+
+
+def replace_with_default_mode(tmp: str, path: str) -> None:
+    """Rename ``tmp`` onto ``path`` with the permissions a plain ``open`` gives (mkstemp's are owner-only: 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
 
 
 def write_text_atomically(path: str, text: str) -> None:
