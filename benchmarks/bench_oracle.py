@@ -60,7 +60,7 @@ def time_planning_calls(args) -> None:
     import time
 
     import sim_envs
-    from vp2_eval.runner import TaskModel, episode_rng
+    from vp2_eval.task_model import TaskModel, episode_rng
     from vp2_eval.suites import resolve_tasks
 
     tasks = resolve_tasks(args.tasks)

@@ -24,7 +24,7 @@ import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
 import mujoco
 import numpy as np
 
-from sim_envs.cli import write_text_atomically
+from sim_envs.files import write_text_atomically
 from sim_envs.robodesk import BLOCKS, TASKS
 from vp2_eval.results import cpu_model
 

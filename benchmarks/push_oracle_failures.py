@@ -28,7 +28,7 @@ import numpy as np
 import sim_envs
 from data_gen.policies import NoiseConfig, make_policy
 from data_gen.task_sets import PARTWAY_STARTS, load_task_file, scripted_run
-from sim_envs.cli import write_text_atomically
+from sim_envs.files import write_text_atomically
 from sim_envs.robosuite_scene import PUSH_CENTER_MULTI
 from vp2_eval.costs import pixel_sse
 from vp2_eval.episode import EPISODE_STEPS

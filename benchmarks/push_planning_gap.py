@@ -26,7 +26,7 @@ from vp2_eval.costs import pixel_sse
 from vp2_eval.episode import run_episode
 from vp2_eval.models import SimulatorModel
 from vp2_eval.planners import mppi_plan
-from vp2_eval.runner import episode_rng
+from vp2_eval.task_model import episode_rng
 from vp2_eval.suites import DEFAULT_TASKS_DIR, protocol_mppi, task_file
 
 TASK = "vp2/RobosuitePush-v1"

@@ -20,6 +20,7 @@ from data_gen import dataset
 from data_gen.policies import NoiseConfig
 from sim_envs import parallel
 from sim_envs.base import SimulationUnstableError
+from sim_envs.files import OutputLock, check_free_space, free_bytes, is_disk_full, human_bytes
 
 RUN_FILE = "run.json"
 # Fields that define a collection's content: a resume must match them exactly.
@@ -214,9 +215,16 @@ def _prepare_output(config: CollectConfig, parts_dir: str) -> bool:
             return False
     os.makedirs(parts_dir)
     tmp = os.path.join(parts_dir, RUN_FILE + ".tmp")
-    with open(tmp, "w") as f:
-        json.dump(content, f, indent=1)
-    os.replace(tmp, os.path.join(parts_dir, RUN_FILE))
+    try:
+        with open(tmp, "w") as f:
+            json.dump(content, f, indent=1)
+        os.replace(tmp, os.path.join(parts_dir, RUN_FILE))
+    except OSError as error:
+        shutil.rmtree(parts_dir)  # nothing collected yet: the next start begins afresh
+        if is_disk_full(error):
+            raise dataset.DiskFullError(f"{tmp}: the disk is full before the first episode; free some space and "
+                                        "rerun the same command") from None
+        raise
     return False
 
 
@@ -258,12 +266,26 @@ def file_attributes(config: CollectConfig, command_line: str) -> dict:
 def collect(config: CollectConfig, command_line: str | None = None) -> str:
     """Collect (or finish collecting) ``config.out``; ``command_line`` is recorded in the file."""
     validate(config)
+    with OutputLock(config.out, "data-gen collect", "wait for it to end, or give this run another --out",
+                    dataset.DatasetError):
+        return _collect_locked(config, command_line)
+
+
+def shard_room(config: CollectConfig) -> int:
+    """An upper bound on one episode's shard: its frames uncompressed, and a margin for states and actions."""
+    return (config.steps + 1) * 64 * 64 * 3 + 2**18
+
+
+def _collect_locked(config: CollectConfig, command_line: str | None) -> str:
     parts_dir = config.out + ".parts"
+    folder = os.path.dirname(os.path.abspath(config.out))
     if _prepare_output(config, parts_dir):
         print(f"{config.out} is already complete ({config.episodes} episodes)")
         return config.out
-    attributes = file_attributes(config, command_line or " ".join(sys.argv))
     done = dataset.finished_indices(parts_dir)
+    if len(done) < config.episodes:
+        check_free_space(folder, shard_room(config), "one episode's shard")
+    attributes = file_attributes(config, command_line or " ".join(sys.argv))
     # Grouped by env, so each worker builds few scenes; the content does not depend on the order.
     todo = sorted((i for i in range(config.episodes) if i not in done), key=lambda i: (source_for_episode(config, i), i))
     failures = _run_episodes(config, parts_dir, todo, already_done=len(done))
@@ -272,6 +294,11 @@ def collect(config: CollectConfig, command_line: str | None = None) -> str:
             print(f"data-gen: {message}", file=sys.stderr)
         raise CollectError(f"{len(failures)} episode(s) failed; the {config.episodes - len(failures)} others are kept "
                            f"in {parts_dir}; rerun with --resume to retry the failed ones")
+    needed = dataset.merge_room(parts_dir, config.episodes)
+    if free_bytes(folder) < needed:
+        raise dataset.DiskFullError(f"out: {folder} has {human_bytes(free_bytes(folder))} free; merging the "
+                                    f"{config.episodes} shards into {config.out} needs about {human_bytes(needed)}; "
+                                    f"they are kept in {parts_dir}; free some space and rerun with --resume")
     dataset.merge_shards(parts_dir, config.out, config.episodes, attributes)
     return config.out
 

@@ -13,6 +13,7 @@ shards and no half-written file; the same command with ``--resume`` collects onl
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 import tempfile
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from sim_envs.cli import replace_with_default_mode
+from sim_envs.files import is_disk_full, human_bytes, replace_with_default_mode
 
 FORMAT = "adaworld-robot/trajectories"
 FORMAT_VERSION = 1
@@ -30,6 +31,17 @@ VALID_FRACTION = 0.1
 
 class DatasetError(ValueError):
     """A file that is not (or no longer) a dataset this package can read or extend."""
+
+
+class DiskFullError(RuntimeError):
+    """The disk filled while a file was written: one line naming the file and how much of it was written; the file's
+    temporary is removed, and every finished shard is kept."""
+
+
+def _disk_full(path: str, tmp: str, total: int | None, advice: str) -> DiskFullError:
+    written = os.path.getsize(tmp) if os.path.exists(tmp) else 0
+    of = f" of {human_bytes(total)}" if total else ""
+    return DiskFullError(f"{path}: the disk is full ({human_bytes(written)}{of} written); {advice}")
 
 
 @dataclass
@@ -69,15 +81,25 @@ def _atomic_h5(path: str):
 
 
 def write_shard(parts_dir: str, episode: Episode) -> str:
+    """The episode's shard, built in memory and then written as plain bytes: a full disk fails a Python write, never
+    an HDF5 handle mid-write."""
     path = shard_path(parts_dir, episode.index)
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        _write_episode_group(f.create_group("episode"), episode)
+    data = buffer.getbuffer()
     tmp = _atomic_h5(path)
     try:
-        with h5py.File(tmp, "w") as f:
-            _write_episode_group(f.create_group("episode"), episode)
+        with open(tmp, "wb") as f:
+            f.write(data)
         replace_with_default_mode(tmp, path)
-    except BaseException:
+    except BaseException as error:
+        full = _disk_full(path, tmp, len(data), f"the finished shards are kept in {parts_dir}; free some space and "
+                          "rerun the same command with --resume") if is_disk_full(error) else None
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if full is not None:
+            raise full from None
         raise
     return path
 
@@ -115,35 +137,63 @@ def validation_demos(count: int) -> np.ndarray:
     return np.arange(count) % round(1 / VALID_FRACTION) == round(1 / VALID_FRACTION) - 1
 
 
+def merge_room(parts_dir: str, count: int) -> int:
+    """Bytes the merge needs free beside the output: the shards' size again, and a margin for the index."""
+    return sum(os.path.getsize(shard_path(parts_dir, i)) for i in range(count)) + 2**20
+
+
 def merge_shards(parts_dir: str, out_path: str, count: int, attributes: dict) -> None:
     """Copy shards 0..count-1 into one file (temporary, then renamed), then remove the shards."""
+    needed = merge_room(parts_dir, count)
     tmp = _atomic_h5(out_path)
+    out = None
     try:
-        with h5py.File(tmp, "w") as out:
-            out.attrs["format"] = FORMAT
-            out.attrs["format_version"] = FORMAT_VERSION
-            for key, value in attributes.items():
-                out.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
-            data = out.create_group("data")
-            for index in range(count):
-                with h5py.File(shard_path(parts_dir, index), "r") as shard:
-                    shard.copy(shard["episode"], data, name=f"demo_{index}")
-            names = np.array([f"demo_{i}".encode() for i in range(count)])
-            held_out = validation_demos(count)
-            mask = out.create_group("mask")
-            mask.create_dataset("train", data=names[~held_out])
-            mask.create_dataset("valid", data=names[held_out])
-            data.attrs["total"] = int(sum(data[f"demo_{i}"].attrs["num_samples"] for i in range(count)))
+        out = h5py.File(tmp, "w")
+        out.attrs["format"] = FORMAT
+        out.attrs["format_version"] = FORMAT_VERSION
+        for key, value in attributes.items():
+            out.attrs[key] = json.dumps(value) if isinstance(value, (dict, list, tuple)) else value
+        data = out.create_group("data")
+        for index in range(count):
+            with h5py.File(shard_path(parts_dir, index), "r") as shard:
+                shard.copy(shard["episode"], data, name=f"demo_{index}")
+        names = np.array([f"demo_{i}".encode() for i in range(count)])
+        held_out = validation_demos(count)
+        mask = out.create_group("mask")
+        mask.create_dataset("train", data=names[~held_out])
+        mask.create_dataset("valid", data=names[held_out])
+        data.attrs["total"] = int(sum(data[f"demo_{i}"].attrs["num_samples"] for i in range(count)))
+        out.close()
+        out = None
         replace_with_default_mode(tmp, out_path)
-    except BaseException:
+    except BaseException as error:
+        full = _disk_full(out_path, tmp, needed, f"the {count} shards are kept in {parts_dir}; free some space and "
+                          "rerun the same command with --resume to merge them") if is_disk_full(error) else None
+        _close_quietly(out)
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if full is not None:
+            raise full from None
         raise
     for index in range(count):
         os.unlink(shard_path(parts_dir, index))
     for name in os.listdir(parts_dir):
         os.unlink(os.path.join(parts_dir, name))
     os.rmdir(parts_dir)
+
+
+def _close_quietly(f: h5py.File | None) -> None:
+    """Close a file whose write failed: its own close may fail too (the disk is still full), and must not leave an
+    open handle for h5py to flush again at exit."""
+    if f is None:
+        return
+    try:
+        f.close()
+    except Exception:
+        try:
+            f.id.close()
+        except Exception:
+            pass
 
 
 def open_dataset(path: str) -> h5py.File:

@@ -102,7 +102,7 @@ def _demo_frames(path: str, index: int) -> np.ndarray:
 def preview(config: PreviewConfig) -> str:
     import imageio.v2 as imageio
 
-    from sim_envs.cli import write_atomically
+    from sim_envs.files import write_atomically
 
     os.makedirs(os.path.dirname(os.path.abspath(config.out)), exist_ok=True)
     from data_gen import task_sets

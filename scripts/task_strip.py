@@ -8,7 +8,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import sim_envs  # noqa: E402  (the GL backend before mujoco)
 from data_gen.task_sets import load_task_file  # noqa: E402
-from sim_envs.cli import write_atomically  # noqa: E402
+from sim_envs.files import write_atomically  # noqa: E402
 
 TASKS = ("RobosuitePush-v2", "RoboDesk-PushRed-v1", "RoboDesk-PushGreen-v1", "RoboDesk-PushBlue-v1",
          "RoboDesk-OpenSlide-v1", "RoboDesk-OpenDrawer-v1", "RoboDesk-UprightBlockOffTable-v1",

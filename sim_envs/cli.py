@@ -6,15 +6,13 @@ import functools
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
-TEMPORARY_PREFIX = ".tmp-"  # write_atomically's temporary files; .gitignore names the same prefix
-
+from sim_envs.files import write_atomically
 
 @dataclass
 class GalleryConfig:
@@ -33,38 +31,6 @@ def _smooth_random_actions(rng: np.random.Generator, steps: int, dim: int) -> np
         previous = actions[t - 1] if t else 0.0
         actions[t] = np.clip(0.5 * previous + 0.5 * rng.normal(0.0, 1.5, size=dim), -1, 1)
     return actions
-
-
-def write_atomically(path: str, write) -> None:
-    """Write through a temporary file beside ``path``, then rename: a reader never sees a half-written file.
-    The file gets the permissions a plain ``open`` would give it (mkstemp's are owner-only). The temporary file is
-    hidden and named after ``path`` (``.tmp-<name>-…``, ignored by git), so one a kill leaves behind is neither
-    mistaken for a result nor committed with one."""
-    directory, name = os.path.split(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f"{TEMPORARY_PREFIX}{name}-", suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        replace_with_default_mode(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
-def replace_with_default_mode(tmp: str, path: str) -> None:
-    """Rename ``tmp`` onto ``path`` with the permissions a plain ``open`` gives (mkstemp's are owner-only: 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
-
-
-def write_text_atomically(path: str, text: str) -> None:
-    """``write_atomically`` for a text file."""
-    def write(tmp: str) -> None:
-        with open(tmp, "w") as f:
-            f.write(text)
-    write_atomically(path, write)
 
 
 def gallery(config: GalleryConfig, policy_for=None) -> list[str]:

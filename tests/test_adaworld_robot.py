@@ -325,7 +325,7 @@ def test_optical_flow_conditions_a_world_model_and_its_adapter_is_fitted_onto_it
 def test_a_world_model_on_a_discrete_lam_is_recorded_and_planned_as_the_discrete_condition(video, tmp_path):
     """The paper's discrete condition: the same recipe on an 8-code VQ LAM; its checkpoints say "discrete", so
     `vp2-eval run` labels them adaworld-discrete and refuses them under the continuous model's name."""
-    from vp2_eval.runner import check_condition
+    from adaworld_robot.planning import check_condition
 
     lam, wm_out, adapted_out = str(tmp_path / "lam"), str(tmp_path / "wm"), str(tmp_path / "adapted")
     assert adaworld_main(["train-lam", "--data", video, "--out", lam, "--steps", "2", "--discrete", *LAM_ARGS]) == 0

@@ -116,7 +116,7 @@ def test_files_written_atomically_get_the_permissions_of_a_plain_open(tmp_path):
     """Results, tables and task files are shared between users of a cluster: not owner-only like mkstemp's."""
     import os
 
-    from sim_envs.cli import TEMPORARY_PREFIX, write_atomically
+    from sim_envs.files import TEMPORARY_PREFIX, write_atomically
 
     path = tmp_path / "table.md"
     temporary = []

@@ -2,6 +2,7 @@
 of breaking it stops the run in its first second with one line naming the model, what was expected and what came
 back; a good model runs with a checkpoint file, a checkpoint folder, or none."""
 import json
+import re
 import sys
 import textwrap
 
@@ -172,7 +173,9 @@ def test_a_model_an_installed_package_registers_is_found_by_its_name(plugins, ca
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: plugdist\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text("[vp2_eval.models]\ngood-model = plugs:Good\n")
     assert main(["models"]) == 0
-    assert "good-model = plugs:Good" in capsys.readouterr().out
+    listed = capsys.readouterr().out
+    assert re.search(r"^  good-model +plugs:Good$", listed, re.M)
+    assert re.search(r"^  adaworld +adaworld_robot.planning:AdaWorld$", listed, re.M)  # ours, registered as anyone's
     out = plugins / "named.jsonl"
     assert main(["run", "--model", "good-model", "--suite", TASK, "--instances", "0", "--seeds", "1", "--samples", "4",
                  "--workers", "1", "--no-progress", "--out", str(out)]) == 0

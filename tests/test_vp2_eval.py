@@ -1,5 +1,5 @@
-"""vp2-eval run: the runner's records and resume, the models and costs it plans with, the plug-ins and bad input
-(the results files and tables: test_vp2_results.py)."""
+"""vp2-eval run: the runner's records and resume, the random and user models it plans with, bad input (results
+files and tables: test_vp2_results.py; learned models, classifier costs and the report: test_vp2_*.py)."""
 import dataclasses
 import os
 import signal
@@ -12,7 +12,7 @@ import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
 import numpy as np
 import pytest
 
-from vp2_eval.results import PROTOCOL_VERSION, ResultsError, cpu_model, read_records
+from vp2_eval.results import PROTOCOL_VERSION, ResultsError, read_records
 from vp2_eval.runner import RunConfig, run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -83,7 +83,7 @@ def test_the_earlier_samplers_runs_resume_only_under_its_first_noise_scale(tmp_p
 
     from vp2_eval.planners import MPPIConfig
     from vp2_eval.results import stable_hash
-    from vp2_eval.runner import TaskModel
+    from vp2_eval.task_model import TaskModel
 
     config = RunConfig(model="simulator", suite=(PUSH_RED,), workers=1, first_noise_scale=0.5)
     earlier, default = TaskModel(config, PUSH_RED, 5), TaskModel(replace(config, first_noise_scale=1.0), PUSH_RED, 5)
@@ -170,130 +170,12 @@ def test_bad_input_is_one_clear_error(tmp_path, overrides, message):
         run(RunConfig(**{**config, **overrides}))
 
 
-def test_a_checkpoint_for_another_action_space_is_refused(tmp_path):
-    from adaworld_robot import checkpoints
-    from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
-    from adaworld_robot.world_model import WorldModel, WorldModelConfig
-    from dataclasses import asdict
-
-    model_config = WorldModelConfig(dim=32, blocks=1, heads=2, memory=2)
-    network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=4)))
-    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(4)),
-              "action_condition": "latent"}
-    checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
-    with pytest.raises(ValueError, match="adapted to 4-D actions; this task's actions are 5-D"):
-        run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "run"), suite=(PUSH_RED,), seeds=(1,),
-                      out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
-    # the model name labels the records: a checkpoint of another pretraining condition is refused
-    checkpoints.save(str(tmp_path / "twin"), 1, {**config, "action_condition": "zeros"}, network.state_dict())
-    with pytest.raises(ValueError, match="is an action-agnostic model .* use --model action-agnostic"):
-        run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "twin"), suite=(PUSH_RED,), seeds=(1,),
-                      out=str(tmp_path / "r.jsonl"), progress=False, cost="pixel_sse"))
-
-
-def test_a_learned_models_records_say_its_arithmetic_thread_count_and_cpu(tmp_path):
-    """bf16 plans differ with the torch thread count, and timings with the processor, so a record must say what ran
-    to be reproduced."""
-    from adaworld_robot import checkpoints
-    from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
-    from adaworld_robot.world_model import WorldModel, WorldModelConfig
-    from dataclasses import asdict
-
-    model_config = WorldModelConfig(dim=16, blocks=1, heads=2, memory=2, sampling_steps=1)
-    network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=5)))
-    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(5)),
-              "action_condition": "latent"}
-    checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
-    records = run(RunConfig(model="adaworld", checkpoint=str(tmp_path / "run"), suite=(PUSH_RED,), instances=(0,),
-                            seeds=(1,), samples=4, workers=1, precision="fp32", out=str(tmp_path / "r.jsonl"),
-                            progress=False, cost="pixel_sse", extremes=False))
-    assert [(r["model"], r["precision"], r["torch_threads"]) for r in records] == [("adaworld", "fp32", 1)]
-    assert read_records(str(tmp_path / "r.jsonl"))[0]["torch_threads"] == 1
-    assert records[0]["cpu"] == cpu_model() and records[0]["cpu"].strip()
-
-
-def test_learned_models_plan_in_bf16_where_the_cpu_has_it_with_frames_close_to_fp32(tmp_path, monkeypatch):
-    import torch
-
-    import adaworld_robot.train
-    from adaworld_robot import checkpoints
-    from adaworld_robot.adapt import ActionAdapter, AdaptedWorldModel, AdapterConfig
-    from adaworld_robot.world_model import WorldModel, WorldModelConfig
-    from dataclasses import asdict
-    from vp2_eval.models import WorldModelPlanningModel
-
-    torch.manual_seed(0)
-    model_config = WorldModelConfig(dim=32, blocks=1, heads=2, memory=2)
-    network = AdaptedWorldModel(WorldModel(model_config), ActionAdapter(AdapterConfig(action_dim=5)))
-    config = {"kind": "adapted_world_model", "model": asdict(model_config), "adapter": asdict(AdapterConfig(5)),
-              "action_condition": "latent"}
-    checkpoints.save(str(tmp_path / "run"), 1, config, network.state_dict())
-    context = np.random.default_rng(0).integers(0, 256, (3, 2, 64, 64, 3)).astype(np.uint8)
-    actions = np.random.default_rng(1).uniform(-1, 1, (3, 4, 5)).astype(np.float32)
-    frames = {}
-    for has_bf16, precision, expected in [(False, "auto", "fp32"), (True, "auto", "bf16"), (False, "bf16", "bf16"),
-                                          (True, "fp32", "fp32")]:
-        monkeypatch.setattr(adaworld_robot.train, "cpu_has_bf16", lambda: has_bf16)
-        model = WorldModelPlanningModel(str(tmp_path / "run"), 5, precision=precision)
-        assert model.precision == expected
-        linear = next(m for m in model.network.modules() if isinstance(m, torch.nn.Linear))
-        dtypes = set()
-        linear.register_forward_hook(lambda module, inputs, output: dtypes.add(output.dtype))
-        predicted = model.predict(context, actions)
-        assert dtypes == {torch.bfloat16 if expected == "bf16" else torch.float32}
-        assert predicted.dtype == np.float32 and predicted.shape == (3, 4, 64, 64, 3)
-        frames[expected] = predicted
-    assert np.abs(frames["bf16"] - frames["fp32"]).mean() < 0.02  # the same frames, to bf16's precision
-
-
 def test_cli_errors_are_one_line(tmp_path):
     result = subprocess.run([sys.executable, "-m", "vp2_eval", "table", str(tmp_path / "missing.jsonl")], cwd=ROOT,
                             capture_output=True, text=True)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [f"vp2-eval: error: results file '{tmp_path / 'missing.jsonl'}' "
                                                   "does not exist"]
-
-
-@pytest.fixture(scope="module")
-def push_red_data(tmp_path_factory):
-    from data_gen.cli import main as data_gen_main
-
-    out = str(tmp_path_factory.mktemp("robodesk") / "push_red.hdf5")
-    assert data_gen_main(["collect", "--env", PUSH_RED, "--policy", "scripted", "--episodes", "10", "--steps", "12",
-                          "--noise", "0.1", "--workers", "1", "--no-progress", "--out", out]) == 0
-    return out
-
-
-def test_a_success_classifier_trains_from_simulator_labels_and_drives_the_robodesk_cost(push_red_data, tmp_path):
-    from vp2_eval.classifier import TrainClassifierConfig, label_frames, load_classifier, train_classifier
-    from vp2_eval.costs import ClassifierCost, pixel_sse
-
-    frames, labels = label_frames(PUSH_RED, (push_red_data,), "train")
-    assert frames.shape == (len(labels), 64, 64, 3) and 0 < labels.sum() < len(labels)  # pressed and unpressed
-    report = train_classifier(TrainClassifierConfig(task=PUSH_RED, data=(push_red_data,), steps=60, batch_size=16,
-                                                    out=str(tmp_path / "classifiers")), str(tmp_path))
-    assert report["train_fit"]["balanced_accuracy"] > 0.6
-    assert set(report["held_out"]) >= {"accuracy", "balanced_accuracy", "frames"}
-    (tmp_path / "tasks").mkdir()  # load_classifier reads <tasks dir>/classifiers/
-    os.replace(tmp_path / "classifiers", tmp_path / "tasks" / "classifiers")
-    classifier = load_classifier(str(tmp_path / "tasks"), PUSH_RED)
-    predicted = np.random.default_rng(0).uniform(size=(3, 2, 64, 64, 3)).astype(np.float32)
-    goal = predicted[0, 0]
-    import torch
-    with torch.no_grad():
-        logits = classifier(torch.as_tensor(predicted.reshape(6, 64, 64, 3))).numpy().reshape(3, 2).sum(1)
-    expected = 0.5 * pixel_sse(predicted, goal) - 10.0 * logits
-    np.testing.assert_allclose(ClassifierCost(classifier)(predicted, goal), expected, rtol=1e-5)
-
-
-def test_the_protocol_cost_without_a_trained_classifier_says_how_to_train_one(tmp_path):
-    import shutil
-
-    (tmp_path / "tasks").mkdir()  # the shipped task file, no classifiers/ beside it
-    shutil.copy(os.path.join(ROOT, "tasks", "RoboDesk-PushRed-v1.hdf5"), tmp_path / "tasks")
-    with pytest.raises(ValueError, match="no success classifier for vp2/RoboDesk-PushRed-v1 .* vp2-eval train-classifier"):
-        run(RunConfig(model="simulator", suite=(PUSH_RED,), seeds=(1,), workers=1, tasks_dir=str(tmp_path / "tasks"),
-                      out=str(tmp_path / "r.jsonl"), progress=False))
 
 
 def test_an_episode_whose_simulation_diverges_ends_there_and_is_recorded(tmp_path):
@@ -331,50 +213,6 @@ def test_stopping_at_success_keeps_the_success_and_ends_the_episode_at_its_first
                                    stop_at_success=stop, out=str(tmp_path / f"{stop}.jsonl"), progress=False))[0]
     assert runs[True]["success"] and runs[True]["steps_played"] == 0 and runs[True]["stopped_at_success"]
     assert runs[False]["success"] and runs[False]["steps_played"] == 15 and not runs[False]["stopped_at_success"]
-
-
-def test_the_report_is_one_page_whose_every_image_loads_in_headless_chromium(tmp_path):
-    """vp2-eval run keeps each task's best and worst episode as GIFs beside its results file; the report inlines
-    them with the table and chart. Headless Chromium (Debian's chromium, installed by scripts/setup.sh) opens the
-    page, whose own script counts the images that loaded. (Lost by accident in 58de679, restored 2026-12-18.)"""
-    import json
-    import shutil
-
-    from vp2_eval.extremes import episodes_folder
-    from vp2_eval.report import ReportConfig, build_report
-
-    results = tmp_path / "results"
-    results.mkdir()
-    out = str(results / "random.jsonl")
-    run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=2, seeds=(1,), out=out, progress=False))
-    index = json.load(open(os.path.join(episodes_folder(out), "index.json")))
-    kept = index[PUSH_RED]
-    assert (kept["best"]["success"], -kept["best"]["best_score"]) >= (kept["worst"]["success"],
-                                                                     -kept["worst"]["best_score"])
-    # a second run of a single episode: its best is its worst, shown once
-    run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=1, seeds=(2,), out=str(results / "one.jsonl"),
-                  progress=False))
-    page = build_report(ReportConfig(results=str(results), out=str(tmp_path / "report.html")))
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert chromium, "chromium is missing: scripts/setup.sh installs Debian's chromium package"
-    dom = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", f"file://{page}"],
-                         capture_output=True, text=True, timeout=120).stdout
-    assert "images loaded: 4 of 4" in dom  # the bar chart, the first run's two GIFs and the second's one
-    assert "its only episode" in dom and "1 episode," in dom and "2 episodes," in dom
-
-
-# results/oracle.jsonl (the earlier sampler, first noise step at (1-β)·σ): instance 0 solved with seed 4 (best
-# 0.047 m), not 1-3; under VP²'s sampler seed 1 of instances 0-4 solved none (README), so the test keeps the earlier one
-ORACLE_INSTANCE, ORACLE_SEED, ORACLE_FIRST_NOISE_SCALE = 0, 4, 0.5
-
-
-@pytest.mark.slow
-def test_the_simulator_oracle_solves_a_robosuite_push_instance(tmp_path):
-    """The protocol's MPPI (200 × 10) with the ground truth as its model: ~4 minutes on 2 cores (-m slow)."""
-    written = run(RunConfig(model="simulator", suite=("vp2/RobosuitePush-v1",), instances=(ORACLE_INSTANCE,),
-                            seeds=(ORACLE_SEED,), first_noise_scale=ORACLE_FIRST_NOISE_SCALE, workers=2,
-                            stop_at_success=True, out=str(tmp_path / "r.jsonl"), progress=False))
-    assert written[0]["success"], f"best score {written[0]['best_score']:.3f} m (success < 0.05 m)"
 
 
 def test_a_record_carries_the_actions_it_played_and_they_replay_to_its_final_score(tmp_path):

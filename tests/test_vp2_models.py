@@ -41,24 +41,25 @@ def test_pixel_sse_sums_every_frame_and_checks_the_goal_size():
         pixel_sse(predicted, np.zeros((32, 32, 3)))
 
 
-@pytest.mark.parametrize("model, family, action_dim", [
-    ("adaworld", "robosuite_push", 4), ("adaworld", "robodesk", 5), ("action-agnostic", "robosuite_push", 4),
-    ("action-agnostic", "robodesk", 5), ("optical-flow", "robosuite_push", 4), ("optical-flow", "robodesk", 5),
-    ("adaworld-discrete", "robosuite_push", 4), ("adaworld-discrete", "robodesk", 5)])
-def test_the_committed_checkpoints_load_under_their_model_names(model, family, action_dim):
-    """What `vp2-eval run --model M --checkpoint checkpoints/<M>` picks per task loads, with the right condition and
-    action space, and predicts frames from a context."""
+@pytest.mark.parametrize("model, task, action_dim", [
+    ("adaworld", "vp2/RobosuitePush-v2", 4), ("adaworld", "vp2/RoboDesk-PushRed-v1", 5),
+    ("action-agnostic", "vp2/RobosuitePush-v2", 4), ("action-agnostic", "vp2/RoboDesk-PushRed-v1", 5),
+    ("optical-flow", "vp2/RobosuitePush-v2", 4), ("optical-flow", "vp2/RoboDesk-PushRed-v1", 5),
+    ("adaworld-discrete", "vp2/RobosuitePush-v2", 4), ("adaworld-discrete", "vp2/RoboDesk-PushRed-v1", 5)])
+def test_the_committed_checkpoints_load_under_their_registered_model_names(model, task, action_dim):
+    """What `vp2-eval run --model M --checkpoint checkpoints/<M>` builds, found by entry point as a user's model would
+    be: the task's action-space subfolder, the right condition, frames predicted from a context."""
     import os
 
-    from vp2_eval.models import WorldModelPlanningModel
-    from vp2_eval.runner import check_condition
+    from vp2_eval.models import installed_models, load_user_model
 
-    path = os.path.join(os.path.dirname(__file__), "..", "checkpoints", model.replace("-", "_"), family)
-    check_condition(model, path)
-    planning_model = WorldModelPlanningModel(path, action_dim, threads=1, sampling_steps=1)
+    folder = os.path.join(os.path.dirname(__file__), "..", "checkpoints", model.replace("-", "_"))
+    planning_model = load_user_model(installed_models()[model], task, action_dim, folder,
+                                     {"threads": 1, "sampling_steps": 1}, name=model)
     context = np.random.default_rng(0).uniform(0, 1, (2, 2, 64, 64, 3)).astype(np.float32)  # as the planner gives it
     frames = planning_model.predict(context, np.zeros((2, 3, action_dim), np.float32))
     assert frames.shape == (2, 3, 64, 64, 3) and 0.0 <= frames.min() and frames.max() <= 1.0
+    assert len(planning_model.fingerprint()) == 16
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
@@ -79,3 +80,24 @@ print(held - rss_mb())
     returned_mb = float(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                                        check=True).stdout)
     assert returned_mb < 1.0
+
+
+def test_the_probe_leaves_a_sampling_models_plans_unchanged():
+    """vp2-eval probes every model with one sample before the first episode; our world models sample noise, and
+    restore their generator after the probe, so a probed model plans as an unprobed one (and as before the probe)."""
+    import os
+
+    from vp2_eval.api import CheckedModel
+    from vp2_eval.models import installed_models, load_user_model
+
+    folder = os.path.join(os.path.dirname(__file__), "..", "checkpoints", "adaworld")
+    build = lambda: load_user_model(installed_models()["adaworld"], "vp2/RobosuitePush-v2", 4, folder,  # noqa: E731
+                                    {"threads": 1, "sampling_steps": 1}, name="adaworld")
+    context = np.random.default_rng(0).uniform(0, 1, (2, 2, 64, 64, 3)).astype(np.float32)
+    actions = np.random.default_rng(1).uniform(-1, 1, (2, 3, 4)).astype(np.float32)
+    probed = CheckedModel(build(), name="adaworld")
+    probed.probe(4, 11)
+    fresh = build()
+    first = fresh.predict(context, actions)
+    np.testing.assert_array_equal(probed.predict(context, actions), first)
+    assert not np.array_equal(fresh.predict(context, actions), first)  # its draws do move on from call to call

@@ -7,7 +7,8 @@ A model has ``predict(context_frames, actions) -> frames``:
 - returns (B, N, 64, 64, 3) float in [0, 1]: frame 0 the current frame (the last context frame), frame i the frame
   after ``actions[:, i]``. The planning cost compares every returned frame with the goal image.
 Optional: ``context_frames`` (an int attribute, default 2, the protocol's), ``close()``, ``fingerprint() -> str``
-(recorded with each episode, in place of a checkpoint hash). Every result is checked before the cost sees it; a
+(recorded with each episode, in place of a checkpoint hash), ``after_probe()`` (called after the one-sample probe: a
+model that samples restores its generator there). Every result is checked before the cost sees it; a
 model that breaks the contract stops the run with one line naming the model, what was expected and what came back.
 """
 from __future__ import annotations
@@ -82,6 +83,8 @@ class CheckedModel:
         """One sample of mid-grey context and zero actions, checked like every call."""
         context = np.full((1, self.context_frames, *FRAME_SHAPE), 0.5, np.float32)
         self.predict(context, np.zeros((1, steps, action_dim), np.float32))
+        if callable(getattr(self.model, "after_probe", None)):
+            self.model.after_probe()  # the probe's random draws must not change the plans
 
     def fingerprint(self) -> str:
         fingerprint = getattr(self.model, "fingerprint", None)

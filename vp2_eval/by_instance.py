@@ -14,7 +14,7 @@ import math
 from collections import Counter
 
 from vp2_eval.results import episode_key
-from vp2_eval.tables import short_task
+from vp2_eval.success_stats import short_task
 
 
 def task_label(task: str) -> str:

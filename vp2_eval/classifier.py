@@ -119,7 +119,7 @@ def train_classifier(config: TrainClassifierConfig, tasks_dir: str) -> dict:
     from safetensors.torch import save_file
     from tqdm import tqdm
 
-    from sim_envs.cli import write_atomically
+    from sim_envs.files import write_atomically
 
     if "RoboDesk" not in config.task:
         raise ValueError(f"task {config.task!r}: success classifiers are for the RoboDesk tasks")

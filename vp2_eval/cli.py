@@ -45,12 +45,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "models":
             from vp2_eval.models import ENTRY_POINT_GROUP, installed_models
-            from vp2_eval.runner import BUILTIN_MODELS
+            from vp2_eval.run_config import BUILTIN_MODELS
 
             print("built in: " + ", ".join(BUILTIN_MODELS))
             installed = installed_models()
-            print(f"installed ({ENTRY_POINT_GROUP} entry points): "
-                  + (", ".join(f"{name} = {spec}" for name, spec in installed.items()) or "none"))
+            print(f"installed (entry points of the group {ENTRY_POINT_GROUP}):" + ("" if installed else " none"))
+            for name, spec in sorted(installed.items()):
+                print(f"  {name:<20} {spec}")
             print("or any package.module:Class, or vp2:package.module:Class with --model-config (VP²'s interface)")
         elif args.command == "run":
             config = config_from_arguments(RunConfig, args)

@@ -71,12 +71,9 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float | None:
 
 def psnr_per_step(predicted: np.ndarray, true: np.ndarray) -> np.ndarray:
     """(S, N, H, W, 3) in [0, 1] each -> (N,) mean over sequences of each frame's PSNR."""
-    import torch
-
-    from adaworld_robot.metrics import psnr
-
-    per_frame = psnr(torch.as_tensor(predicted).flatten(0, 1), torch.as_tensor(true).flatten(0, 1))
-    return per_frame.reshape(predicted.shape[:2]).mean(dim=0).numpy()
+    error = np.square(np.asarray(predicted, np.float64) - np.asarray(true, np.float64))
+    mse = np.maximum(error.reshape(*error.shape[:2], -1).mean(axis=2), 1e-10)  # (S, N)
+    return (10 * np.log10(1.0 / mse)).mean(axis=0)
 
 
 def compare_call(model_costs: np.ndarray, true_costs: np.ndarray, outcome: np.ndarray, solved: np.ndarray) -> dict:
@@ -176,14 +173,15 @@ def diagnose(config: DiagnoseConfig) -> dict:
 
     import sim_envs
     from data_gen.task_sets import load_task_file
-    from sim_envs.cli import write_atomically
-    from vp2_eval.models import SimulatorModel
-    from vp2_eval.runner import LEARNED_MODELS, RunConfig, TaskModel, validate
+    from sim_envs.files import write_atomically
+    from vp2_eval.models import SimulatorModel, installed_models
+    from vp2_eval.run_config import RunConfig, validate
+    from vp2_eval.task_model import TaskModel
     from vp2_eval.suites import task_file
 
     if config.model == "random":
         raise ValueError("model 'random' does not plan; valid choices: simulator (a self-check: it agrees with "
-                         f"itself), {', '.join(LEARNED_MODELS)}, or package.module:Class")
+                         f"itself), {', '.join(installed_models())}, or package.module:Class")
     if config.first_instances <= 0:
         raise ValueError(f"first_instances must be > 0, got {config.first_instances}")
     if not config.along or any(not 0.0 <= f <= 1.0 for f in config.along):

@@ -112,3 +112,23 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
         best = min(best, score)
     result.final_score, result.best_score, result.executed = score, best, frames
     return result
+
+
+def write_episode_gif(path: str, result, goal_image: np.ndarray) -> None:
+    """Per step: the executed frame, the frame the chosen plan predicted for it, and the goal."""
+    import os
+
+    import imageio.v2 as imageio
+
+    from sim_envs.files import write_atomically
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    blank = np.zeros_like(goal_image)
+    rows = []
+    for step, frame in enumerate(result.executed):
+        plan = step - 2  # plans start at the second agent step (after the reset's and the first zero action)
+        predicted = result.predicted[plan][1] if 0 <= plan < len(result.predicted) else None
+        predicted = blank if predicted is None else (np.clip(predicted, 0, 1) * 255).round().astype(np.uint8)
+        rows.append(np.concatenate([frame, predicted, goal_image], axis=1))
+    write_atomically(path, lambda tmp: imageio.mimsave(tmp, [np.kron(r, np.ones((2, 2, 1), np.uint8)) for r in rows],
+                                                      format="GIF", duration=0.4, loop=0))

@@ -111,60 +111,52 @@ class SimulatorModel:
             _close_worker_env()
 
 
-class WorldModelPlanningModel:
-    """A trained world model driven by raw actions (an ``adapted_world_model`` checkpoint from adaworld_robot: the
-    AdaWorld variant or its action-agnostic twin): frame 0 is the current frame, frames 1.. its autoregressive
-    rollout over actions[:, 1:] from the context frames. ``precision`` "auto" rolls out under bf16 autocast where the
-    CPU has bf16 arithmetic (AMX or AVX512-BF16: planning 1.6x faster on a 2-core AMX Xeon, frames ~65 dB from
-    fp32's), else in fp32."""
-
-    def __init__(self, checkpoint: str, action_dim: int, threads: int | None = None, sampling_steps: int | None = None,
-                 seed: int = 0, precision: str = "auto"):
-        import torch
-
-        from adaworld_robot import loading
-        from adaworld_robot.train import resolve_precision
-
-        self.torch = torch
-        self.autocast = resolve_precision(precision, torch.device("cpu"))
-        self.precision = "bf16" if self.autocast is not None else "fp32"
-        if threads:
-            torch.set_num_threads(threads)
-        # bf16 matmuls split their sums by thread, so a plan depends on the count: each record says it
-        self.threads = torch.get_num_threads()
-        self.network = loading.load(checkpoint, expect="adapted_world_model")
-        model_actions = self.network.adapter.config.action_dim
-        if model_actions != action_dim:
-            raise ValueError(f"checkpoint {checkpoint} was adapted to {model_actions}-D actions; this task's actions "
-                             f"are {action_dim}-D")
-        self.sampling_steps = sampling_steps
-        self.generator = torch.Generator().manual_seed(seed)
-
-    def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        torch = self.torch
-        # the planner broadcasts one context over the batch (a read-only view): torch needs its own array
-        context = torch.from_numpy(np.array(context_frames, dtype=np.float32))
-        raw = torch.as_tensor(np.asarray(actions, dtype=np.float32))
-        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.autocast is not None):
-            rolled = self.network.rollout(context, raw[:, 1:], self.sampling_steps, self.generator)
-        return np.concatenate([np.asarray(context_frames[:, -1:], np.float32), rolled.float().numpy()], axis=1)
+# run options a model's constructor may take by keyword (vp2-eval passes those its signature names), and their
+# "not set" values: a set option that the model does not take is refused
+MODEL_OPTIONS = {"threads": None, "sampling_steps": None, "precision": "auto"}
 
 
-def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | None):
-    """``my_pkg.module:MyModel``: the class is called as MyModel(env_id=..., action_dim=..., checkpoint=...) and must
-    have ``predict(context_frames, actions) -> frames`` (see examples/)."""
+def load_user_model(spec: str, env_id: str, action_dim: int, checkpoint: str | None, options: dict | None = None,
+                    name: str | None = None):
+    """``my_pkg.module:MyModel``: the class is called as MyModel(env_id=..., action_dim=..., checkpoint=...), plus
+    each of ``options`` (MODEL_OPTIONS) that its signature names, and must have ``predict(context_frames, actions)
+    -> frames`` (see vp2_eval.api). ``name`` labels errors (the registered name, else the spec)."""
+    name = name or spec
     factory = _import_factory(spec)
     attribute = spec.partition(":")[2]
+    kwargs = dict(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
+    kwargs.update(_options_taken(factory, name, options or {}))
     try:
-        model = factory(env_id=env_id, action_dim=action_dim, checkpoint=checkpoint)
+        model = factory(**kwargs)
+    except ValueError as error:  # bad input it names itself (a missing or mismatched checkpoint): exit 2
+        raise ValueError(f"model {name}: {error}") from error
     except Exception as error:  # its own failure, or a constructor without the documented keywords: one line
         from vp2_eval.api import ModelError
 
-        raise ModelError(f"model {spec}: {attribute}(env_id={env_id!r}, action_dim={action_dim}, "
-                         f"checkpoint={checkpoint!r}) raised {type(error).__name__}: {error}") from error
+        shown = ", ".join(f"{key}={value!r}" for key, value in kwargs.items())
+        raise ModelError(f"model {name}: {attribute}({shown}) raised {type(error).__name__}: {error}") from error
     if not callable(getattr(model, "predict", None)):
-        raise ValueError(f"model {spec!r}: the object has no predict(context_frames, actions) method")
+        raise ValueError(f"model {name!r}: the object has no predict(context_frames, actions) method")
     return model
+
+
+def _options_taken(factory, name: str, options: dict) -> dict:
+    """The options the constructor names (all of them if it takes **kwargs); a set one it does not take: an error."""
+    import inspect
+
+    try:
+        parameters = inspect.signature(factory).parameters
+    except (TypeError, ValueError):  # a builtin or C extension: no signature to read
+        parameters = {}
+    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    taken = {}
+    for option, value in options.items():
+        if takes_any or option in parameters:
+            taken[option] = value
+        elif option != "threads" and value != MODEL_OPTIONS[option]:
+            raise ValueError(f"{option.replace('_', '-')}: model {name} does not take it (its constructor has no "
+                             f"{option} keyword)")
+    return taken
 
 
 VP2_PREFIX = "vp2:"  # --model vp2:pkg.module:Class: a model written for VP²'s own interface

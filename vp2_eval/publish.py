@@ -194,7 +194,7 @@ def rewrite_regions(text: str, document: str, contents: dict[str, str]) -> str:
 def publish(config: PublishConfig) -> list[str]:
     """Regenerate (or, with ``check``, compare) everything the manifest lists. Returns the differences found (with
     ``check``) or the paths rewritten."""
-    from sim_envs.cli import write_text_atomically
+    from sim_envs.files import write_text_atomically
 
     manifest = load_manifest(config.manifest)
     for region in manifest.regions:

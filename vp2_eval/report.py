@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 
 from vp2_eval.extremes import episodes_folder, gif_name
 from vp2_eval.results import ResultsError, read_records
-from vp2_eval.tables import TableConfig, bar_chart, build_table, interval_text, short_task, table_notes
+from vp2_eval.success_stats import short_task
+from vp2_eval.tables import TableConfig, bar_chart, build_table, interval_text, table_notes
 
 ORACLE_FILE = "oracle.jsonl"
 
@@ -123,7 +124,7 @@ def in_table_order(files: list[str], folder: str) -> list[str]:
 
 
 def build_report(config: ReportConfig) -> str:
-    from sim_envs.cli import write_atomically
+    from sim_envs.files import write_atomically
 
     files = sorted(glob.glob(os.path.join(config.results, "*.jsonl")))
     if not files:

@@ -140,37 +140,11 @@ def episode_key(record: dict) -> tuple[str, int, int]:
     return record["task"], int(record["instance"]), int(record["seed"])
 
 
-class WriterLock:
-    """One ``vp2-eval run`` per results file: an exclusive advisory lock (flock) on ``<out>.lock`` for the whole run,
-    which also names its holder. A second run on the same file refuses at once, naming the holder's pid and host."""
+def writer_lock(out: str):
+    """One ``vp2-eval run`` per results file, for the whole run (``sim_envs.files.OutputLock`` on ``<out>.lock``)."""
+    from sim_envs.files import OutputLock
 
-    def __init__(self, out: str):
-        self.path, self.handle = out + ".lock", None
-
-    def __enter__(self) -> "WriterLock":
-        import fcntl
-        import socket
-
-        handle = open(self.path, "a+")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.seek(0)
-            holder = handle.read().strip() or "unknown"
-            handle.close()
-            raise ResultsError(f"{self.path[:-5]} is being written by another vp2-eval run ({holder}); wait for it "
-                               "to end, or give this run another --out") from None
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
-        handle.flush()
-        self.handle = handle
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self.handle is not None:
-            self.handle.close()  # releases the lock; the file stays (removing it would race a newcomer)
-            self.handle = None
+    return OutputLock(out, "vp2-eval run", "wait for it to end, or give this run another --out", ResultsError)
 
 
 def check_unique_episodes(path: str, records: list[dict], line_numbers: list[int]) -> None:

@@ -5,272 +5,17 @@ from __future__ import annotations
 
 import os
 import time
-import zlib
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, replace
 
 import numpy as np
 
 from vp2_eval.api import CONTEXT_FRAMES
-from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, WriterLock, append_record, cpu_model, episode_key,
-                              file_hash, read_records, repair_tail, stable_hash)
-from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, protocol_mppi, resolve_tasks, task_file
-
-BUILTIN_MODELS = ("simulator", "random", "adaworld", "adaworld-discrete", "action-agnostic", "optical-flow")
-# the learned models, by the condition their world model was pretrained on (the checkpoint's action_condition)
-LEARNED_MODELS = {"adaworld": "latent", "adaworld-discrete": "discrete", "action-agnostic": "zeros",
-                  "optical-flow": "flow"}
-PLANNERS = ("mppi", "cem")
-EARLIER_FIRST_NOISE_SCALE = 0.5  # MPPI's first noise step before 2026-12-15, (1-β)·σ (VP²'s sampler: 1)
-COSTS = ("protocol", "pixel_sse")
-ORDERS = ("instance", "task")
-PRECISIONS = ("auto", "fp32", "bf16")
-# A checkpoint folder holds one adapted model per action space, under these names (or is one itself).
-CHECKPOINT_FAMILIES = {"Robosuite": "robosuite_push", "RoboDesk": "robodesk", "MetaWorld": "metaworld"}
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """Plan with a model on the benchmark's fixed task instances and append one JSON line per episode."""
-
-    model: str = field(default="simulator", metadata={"help": f"{', '.join(BUILTIN_MODELS)}, or package.module:Class"})
-    checkpoint: str = field(default="", metadata={
-        "help": "adapted world-model checkpoint, or a folder of them per action space "
-                f"({', '.join(CHECKPOINT_FAMILIES.values())}); for adaworld, action-agnostic and user models"})
-    model_config: str = field(default="", metadata={
-        "help": "with --model vp2:pkg.module:Class, the YAML / JSON / TOML of its constructor's keyword arguments "
-                "(VP²'s own model config; --checkpoint, if given, becomes its checkpoint_dir)"})
-    suite: tuple[str, ...] = field(default=("vp2",), metadata={
-        "help": f"suites ({', '.join(SUITES)}) and/or task ids to run"})
-    instances: tuple[int, ...] = field(default=(), metadata={"help": "instance indices to run (default: all)"})
-    first_instances: int = field(default=0, metadata={"help": "run only the first N instances of each task (0: all)"})
-    seeds: tuple[int, ...] = field(default=(1, 2, 3, 4), metadata={"help": "planner seeds, one episode each"})
-    order: str = field(default="instance", metadata={
-        "help": "instance: every task's i-th instance before any task's next, so a run stopped early leaves whole "
-                "instances to tabulate; task: a task's instances before the next task's (the same episodes)"})
-    planner: str = field(default="mppi", metadata={"help": f"{', '.join(PLANNERS)}"})
-    samples: int = field(default=0, metadata={"help": "action sequences per plan (0: the protocol's 200, or 800 "
-                                                     "for open_slide and open_drawer)"})
-    first_noise_scale: float = field(default=1.0, metadata={
-        "help": f"MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; {EARLIER_FIRST_NOISE_SCALE} reproduces "
-                "(and resumes) results of this package before 2026-12-15"})
-    cost: str = field(default="protocol", metadata={
-        "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
-    workers: int = field(default=2, metadata={
-        "help": "simulator worker processes (oracle) or torch threads; with --backend ray and no --address, the CPUs "
-                "of the Ray instance started here"})
-    backend: str = field(default="local", metadata={
-        "help": "local (episodes one after another here) or ray (one Ray task per episode, each simulating in its "
-                "own process)"})
-    address: str = field(default="", metadata={"help": "Ray cluster to join (auto: this machine's); default: start one"})
-    sampling_steps: int = field(default=0, metadata={"help": "world-model denoising steps (0: the checkpoint's)"})
-    precision: str = field(default="auto", metadata={
-        "help": "world-model arithmetic: auto (bf16 autocast where the CPU has bf16, else fp32), fp32 or bf16; "
-                "each record says which ran"})
-    tasks_dir: str = field(default=DEFAULT_TASKS_DIR, metadata={"help": "folder of task-set files"})
-    out: str = field(default="results/run.jsonl", metadata={"help": "results file (JSON lines), appended"})
-    gif: str = field(default="", metadata={"help": "folder for a GIF per episode: executed | predicted | goal"})
-    extremes: bool = field(default=True, metadata={
-        "help": "keep GIFs of each task's best and worst episode beside the results file (<out>.episodes/), for "
-                "vp2-eval report"})
-    robodesk_scoring: str = field(default="vp2", metadata={
-        "help": "RoboDesk block-off-table success: vp2 (as VP²'s code scores it: the block below 0.6 m) or strict "
-                "(also the other two blocks within 1 cm of where they were at reset, as VP²'s text says)"})
-    stop_at_success: bool = field(default=False, metadata={
-        "help": "end each episode at its first solved state: the same success (it counts at any step), less time; "
-                "the final score is then that state's"})
-    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
-
-
-def checkpoint_for(config: RunConfig, task: str) -> str:
-    if not config.checkpoint:
-        raise ValueError(f"model {config.model!r} needs --checkpoint (an adapted world-model checkpoint)")
-    from adaworld_robot import checkpoints
-
-    if not os.path.exists(config.checkpoint):
-        raise ValueError(f"checkpoint {config.checkpoint!r} does not exist")
-    if checkpoints.latest(config.checkpoint) or os.path.exists(os.path.join(config.checkpoint, checkpoints.CONFIG)):
-        return config.checkpoint
-    family = next(name for key, name in CHECKPOINT_FAMILIES.items() if key in task)
-    path = os.path.join(config.checkpoint, family)
-    if not os.path.exists(path):
-        raise ValueError(f"checkpoint folder {config.checkpoint!r} has no {family}/ for {task}")
-    return path
-
-
-def check_condition(model: str, path: str) -> None:
-    """The model name labels every record: refuse a checkpoint pretrained on another condition."""
-    from adaworld_robot import checkpoints
-
-    condition = checkpoints.read_config(path).get("action_condition")
-    if condition != LEARNED_MODELS[model]:
-        named = next((name for name, c in LEARNED_MODELS.items() if c == condition), condition)
-        raise ValueError(f"checkpoint {path} is an {named} model (action_condition {condition!r}), not {model}; "
-                         f"use --model {named}")
-
-
-def checkpoint_hash(path: str) -> str:
-    from adaworld_robot import checkpoints
-
-    return file_hash(os.path.join(checkpoints.resolve(path), checkpoints.EMA))
-
-
-def env_kwargs(config: RunConfig, task: str) -> dict:
-    """What the task's env is made with: a RoboDesk env takes the run's scoring."""
-    return {"scoring": config.robodesk_scoring} if "RoboDesk" in task else {}
-
-
-def scoring_of(config: RunConfig, task: str) -> str:
-    """The scoring a record names: RoboDesk's chosen one; every other task scores as VP² does."""
-    return config.robodesk_scoring if "RoboDesk" in task else "vp2"
-
-
-def validate(config: RunConfig) -> list[str]:
-    from vp2_eval.models import installed_models
-
-    installed = installed_models()
-    if config.model not in BUILTIN_MODELS and config.model not in installed and ":" not in config.model:
-        raise ValueError(f"unknown model {config.model!r}; valid choices: {', '.join([*BUILTIN_MODELS, *installed])}, "
-                         "package.module:Class, or vp2:package.module:Class (a model of VP²'s own interface)")
-    if config.model_config and not config.model.startswith("vp2:"):
-        raise ValueError("model-config: only for a VP²-interface model (--model vp2:package.module:Class)")
-    if config.planner not in PLANNERS:
-        raise ValueError(f"unknown planner {config.planner!r}; valid choices: {', '.join(PLANNERS)}")
-    if config.cost not in COSTS:
-        raise ValueError(f"unknown cost {config.cost!r}; valid choices: {', '.join(COSTS)}")
-    if not config.seeds:
-        raise ValueError("seeds: give at least one seed")
-    if config.order not in ORDERS:
-        raise ValueError(f"order: unknown {config.order!r}; valid choices: {', '.join(ORDERS)}")
-    from sim_envs import parallel
-
-    parallel.check_backend(config.backend)
-    if config.precision not in PRECISIONS:
-        raise ValueError(f"precision: unknown {config.precision!r}; valid choices: {', '.join(PRECISIONS)}")
-    from sim_envs.robodesk import SCORINGS
-
-    if config.robodesk_scoring not in SCORINGS:
-        raise ValueError(f"robodesk-scoring: unknown {config.robodesk_scoring!r}; valid choices: {', '.join(SCORINGS)}")
-    for name in ("samples", "first_instances", "sampling_steps"):
-        if getattr(config, name) < 0:
-            raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
-    if config.workers < 1:
-        raise ValueError(f"workers must be >= 1, got {config.workers}")
-    return resolve_tasks(config.suite)
-
-
-class TaskModel:
-    """The model, planner and cost of one task, and the hash of everything that shapes its episodes."""
-
-    def __init__(self, config: RunConfig, task: str, action_dim: int):
-        from vp2_eval.costs import pixel_sse
-        from vp2_eval.memory import keep_freed_memory
-        from vp2_eval.planners import CEMConfig
-
-        keep_freed_memory()  # this process plans: its batches' memory is needed again at the next call
-        self.config, self.task, self.sync = config, task, None
-        self.checkpoint_hash = ""
-        mppi = protocol_mppi(task, action_dim)
-        if config.samples:
-            mppi = replace(mppi, samples=config.samples)
-        mppi = replace(mppi, first_noise_scale=config.first_noise_scale)
-        self.planner_config = mppi if config.planner == "mppi" else CEMConfig(
-            samples=mppi.samples, initial_std=mppi.noise_std)
-        self.cost, self.cost_name = pixel_sse, "pixel_sse"
-        if config.cost == "protocol" and "RoboDesk" in task and config.model != "random":
-            from vp2_eval.classifier import classifier_path, load_classifier
-            from vp2_eval.costs import ClassifierCost
-
-            self.cost = ClassifierCost(load_classifier(config.tasks_dir, task))
-            self.cost_name = f"pixel_sse+classifier:{file_hash(classifier_path(config.tasks_dir, task))}"
-        self.model = None
-        if config.model == "simulator":
-            from vp2_eval.models import SimulatorModel
-
-            self.model = SimulatorModel(task, workers=max(1, config.workers), env_kwargs=env_kwargs(config, task))
-            self.sync = self.model.sync
-        elif config.model in LEARNED_MODELS:
-            from vp2_eval.models import WorldModelPlanningModel
-
-            path = checkpoint_for(config, task)
-            check_condition(config.model, path)
-            self.checkpoint_hash = checkpoint_hash(path)
-            self.model = WorldModelPlanningModel(path, action_dim, threads=config.workers or None,
-                                                 sampling_steps=config.sampling_steps or None,
-                                                 precision=config.precision)
-        elif config.model != "random":
-            from vp2_eval.api import CheckedModel
-            from vp2_eval.models import VP2_PREFIX, VP2InterfaceModel, installed_models, load_user_model
-
-            # the checkpoint is opaque to vp2-eval: a file, a folder or none, passed as given; only the model reads it
-            if config.checkpoint and not os.path.exists(config.checkpoint):
-                raise ValueError(f"checkpoint {config.checkpoint!r} does not exist")
-            if config.model.startswith(VP2_PREFIX):
-                user_model = VP2InterfaceModel(config.model.removeprefix(VP2_PREFIX), task, action_dim,
-                                               config.checkpoint or None, config.model_config)
-            else:  # a registered name (entry point) or package.module:Class
-                spec = installed_models().get(config.model, config.model)
-                user_model = load_user_model(spec, task, action_dim, config.checkpoint or None)
-            self.model = CheckedModel(user_model, name=config.model)
-            self.model.probe(action_dim, self.planner_config.horizon + 1)  # a broken model fails here, not mid-episode
-            self.checkpoint_hash = self.model.fingerprint()
-        if self.model is not None and not hasattr(self.model, "probe"):
-            from vp2_eval.api import CheckedModel
-
-            self.model = CheckedModel(self.model, name=config.model)  # ours are checked like anyone's
-        planner = None if self.model is None else config.planner
-        hashed_planner = asdict(self.planner_config) if planner else None
-        if hashed_planner and hashed_planner.get("first_noise_scale") == EARLIER_FIRST_NOISE_SCALE:
-            del hashed_planner["first_noise_scale"]  # hashed as before the field: those runs resume into their files
-        hashed = {
-            "protocol_version": PROTOCOL_VERSION, "model": config.model, "checkpoint": self.checkpoint_hash,
-            "planner": planner, "planner_config": hashed_planner, "cost": self.cost_name,
-            "sampling_steps": config.sampling_steps}
-        if task.startswith("vp2/RoboDesk-") and "BlockOffTable" in task and config.robodesk_scoring == "vp2":
-            # the only tasks the scoring changes; earlier records were scored strictly and hash as strict runs do
-            hashed["scoring"] = "vp2"
-        if config.model_config:  # a VP² model's constructor arguments shape its episodes too
-            hashed["model_config"] = file_hash(config.model_config)
-        self.config_hash = stable_hash(hashed)
-
-    def planner(self, goal_image: np.ndarray, rng: np.random.Generator):
-        if self.model is None:
-            return None
-        from vp2_eval.episode import TimedModel
-        from vp2_eval.planners import cem_plan, mppi_plan
-
-        self.timed = TimedModel(self.model)
-        goal = goal_image.astype(np.float32) / 255.0
-        optimise = mppi_plan if self.config.planner == "mppi" else cem_plan
-
-        def plan(context, previous, past_action):
-            return optimise(self.timed, context, goal, self.cost, self.planner_config, rng, previous, past_action)
-        return plan
-
-    def close(self) -> None:
-        if hasattr(self.model, "close"):
-            self.model.close()
-
-
-def episode_rng(task: str, instance: int, seed: int) -> np.random.Generator:
-    return np.random.default_rng([seed, zlib.crc32(task.encode()), instance])
-
-
-def write_episode_gif(path: str, result, goal_image: np.ndarray) -> None:
-    """Per step: the executed frame, the frame the chosen plan predicted for it, and the goal."""
-    import imageio.v2 as imageio
-
-    from sim_envs.cli import write_atomically
-
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    blank = np.zeros_like(goal_image)
-    rows = []
-    for step, frame in enumerate(result.executed):
-        plan = step - 2  # plans start at the second agent step (after the reset's and the first zero action)
-        predicted = result.predicted[plan][1] if 0 <= plan < len(result.predicted) else None
-        predicted = blank if predicted is None else (np.clip(predicted, 0, 1) * 255).round().astype(np.uint8)
-        rows.append(np.concatenate([frame, predicted, goal_image], axis=1))
-    write_atomically(path, lambda tmp: imageio.mimsave(tmp, [np.kron(r, np.ones((2, 2, 1), np.uint8)) for r in rows],
-                                                      format="GIF", duration=0.4, loop=0))
+from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key,
+                              read_records, repair_tail, stable_hash,
+                              writer_lock)
+from vp2_eval.run_config import RunConfig, env_kwargs, scoring_of, validate
+from vp2_eval.suites import task_file
+from vp2_eval.task_model import TaskModel, episode_rng
 
 
 class TaskContexts:
@@ -377,15 +122,25 @@ def check_same_instances(existing: list[dict], task: str, instances: list, out: 
 
 def run(config: RunConfig) -> list[dict]:
     """Every missing episode of the run; returns the records written now. One run per results file at a time
-    (``WriterLock``); the output is checked writable before any episode."""
+    (``writer_lock``); the output is checked writable, with room for an episode, before any episode."""
     tasks = validate(config)
-    check_writable(config.out)
-    with WriterLock(config.out):
+    check_writable(config.out, EPISODE_ROOM_WITH_GIFS if config.extremes or config.gif else EPISODE_ROOM)
+    if config.cooperate:  # one of several workers on this --out, each claiming episodes (vp2_eval.claims)
+        from vp2_eval.claims import EpisodeClaims
+
+        with EpisodeClaims(config.out) as claims:
+            return _run_locked(config, tasks, claims)
+    with writer_lock(config.out):
         return _run_locked(config, tasks)
 
 
-def check_writable(out: str) -> None:
-    """Before any episode: the results file (and its folder, and the GIF folder beside it) can be written."""
+EPISODE_ROOM = 64 * 1024  # one record with its actions: ~5 KB
+EPISODE_ROOM_WITH_GIFS = 2**20  # and a best and a worst GIF (16 frames of 3 panels at 2x: 100-160 KB each)
+
+
+def check_writable(out: str, room: int = EPISODE_ROOM) -> None:
+    """Before any episode: the results file (and its folder, and the GIF folder beside it) can be written, and the
+    disk has ``room`` bytes for an episode."""
     folder = os.path.dirname(os.path.abspath(out))
     try:
         os.makedirs(folder, exist_ok=True)
@@ -401,9 +156,13 @@ def check_writable(out: str) -> None:
                 pass
     except OSError as error:
         raise ValueError(f"out: {out} cannot be written ({error.strerror}); give another --out") from None
+    from sim_envs.files import check_free_space
+
+    check_free_space(folder, room, "an episode's record and GIFs")
 
 
-def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
+def _run_locked(config: RunConfig, tasks: list[str], claims=None) -> list[dict]:
+    from contextlib import nullcontext
     from functools import partial
 
     from tqdm import tqdm
@@ -411,8 +170,11 @@ def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
     from data_gen.task_sets import load_task_file
     from sim_envs import parallel
 
-    repair_tail(config.out)
-    existing = read_records(config.out)
+    # appends (and, cooperating, claims) happen under this lock: no other writer is mid-line while it is held
+    appending = claims.exclusive if claims is not None else nullcontext
+    with appending():
+        repair_tail(config.out)
+        existing = read_records(config.out)
     done = {episode_key(r): r for r in existing}
     plan_of_task = {}
     for task in tasks:
@@ -439,13 +201,14 @@ def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
     contexts = TaskContexts(config, existing)
     from vp2_eval.extremes import ExtremeEpisodes
 
-    extremes = ExtremeEpisodes(config.out) if config.extremes else None
+    extremes = ExtremeEpisodes(config.out, existing) if config.extremes else None
     if config.backend == "ray":  # each Ray worker simulates its episodes in its own process
         ray_config = replace(config, workers=1)
         episodes = ((item[:3], outcome) for item, outcome in parallel.imap_unordered(
             partial(_run_in_ray_worker, ray_config), todo, "ray", config.workers, config.address))
-    else:
-        episodes = ((item, run_one_episode(contexts, item)) for item in todo)
+    else:  # cooperating: only the episodes this worker claims, each just before it plays it
+        episodes = ((item, run_one_episode(contexts, item)) for item in todo
+                    if claims is None or claims.claim((item[0], item[1].index, item[2])))
     try:
         for (task, instance, seed), outcome in episodes:
             if isinstance(outcome, parallel.WorkerDied):
@@ -453,12 +216,17 @@ def _run_locked(config: RunConfig, tasks: list[str]) -> list[dict]:
             record, result = outcome
             if config.backend == "ray":  # locally, TaskContexts checked before the task's first episode
                 check_same_config(existing, task, record["config_hash"], config.out)
-            if extremes is not None:  # before the record: a kill between the two leaves the episode to be rerun,
-                extremes.update(record, result, instance.goal_image)  # never an index naming an unrecorded one
-            append_record(config.out, record)
+            with appending():
+                if claims is not None and extremes is not None:  # the other workers' episodes count too
+                    extremes = ExtremeEpisodes(config.out, read_records(config.out))
+                if extremes is not None:  # before the record: a kill between the two leaves the episode to be
+                    extremes.update(record, result, instance.goal_image)  # rerun, never an index naming it
+                append_record(config.out, record)
             written.append(record)
             if config.gif and result.executed:  # an episode that diverged at once has no frames
                 name = f"{task.split('/')[-1]}_i{instance.index:03d}_s{seed}.gif"
+                from vp2_eval.episode import write_episode_gif
+
                 write_episode_gif(os.path.join(config.gif, name), result, instance.goal_image)
             successes.append(record["success"])
             bar.set_postfix(success_pct=f"{100.0 * np.mean(successes):.1f}")
