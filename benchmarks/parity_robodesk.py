@@ -173,7 +173,7 @@ def main() -> None:
     if not os.path.isfile(args.reference_python):
         parser.error(f"--reference-python: no such interpreter {args.reference_python}")
     env_ids = {t: f"{ENV_IDS[t]}-{args.env_version}" for t in args.tasks}
-    missing = [e for e in env_ids.values() if e not in sim_envs.ENV_IDS]
+    missing = [e for e in env_ids.values() if e not in (*sim_envs.ENV_IDS, *sim_envs.CANDIDATE_ENV_IDS)]
     if missing:
         parser.error(f"--env-version: no env {', '.join(missing)}")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)

@@ -15,8 +15,8 @@ from sim_envs.gl_backend import apply_backend  # noqa: E402
 
 GL_BACKEND = apply_backend()
 
-from sim_envs.registry import CORPUS_ENV_IDS, ENV_IDS, make, register_all  # noqa: E402
+from sim_envs.registry import CANDIDATE_ENV_IDS, CORPUS_ENV_IDS, ENV_IDS, make, register_all  # noqa: E402
 
 register_all()
 
-__all__ = ["CORPUS_ENV_IDS", "ENV_IDS", "GL_BACKEND", "make"]
+__all__ = ["CANDIDATE_ENV_IDS", "CORPUS_ENV_IDS", "ENV_IDS", "GL_BACKEND", "make"]

@@ -186,13 +186,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sim-envs", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
     list_parser = commands.add_parser("list", help="print the registered benchmark env ids")
-    list_parser.add_argument("--all", action="store_true", help="also the pretraining-corpus envs (dmc/, rs/, mw/)")
+    list_parser.add_argument("--all", action="store_true", help="also the parity candidates under construction "
+                             "(vp2/RoboDesk-*-v2) and the pretraining-corpus envs (dmc/, rs/, mw/)")
     args = parser.parse_args(argv)
     try:
         if args.command == "list":
             import sim_envs
 
-            print("\n".join(sim_envs.ENV_IDS + (sim_envs.CORPUS_ENV_IDS if args.all else ())))
+            extra = sim_envs.CANDIDATE_ENV_IDS + sim_envs.CORPUS_ENV_IDS if args.all else ()
+            print("\n".join(sim_envs.ENV_IDS + extra))
     except ValueError as error:  # bad input
         print(f"sim-envs: error: {error}", file=sys.stderr)
         return 2

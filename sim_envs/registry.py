@@ -34,6 +34,13 @@ _SPECS.update(
 )
 ENV_IDS: tuple[str, ...] = tuple(_SPECS)  # the benchmark envs
 
+# Envs under construction for parity with VP²'s, made by id but not yet benchmark envs (no task sets, not in ENV_IDS):
+# RoboDesk on the robodesk package's own physics and control loop, until benchmarks/parity_robodesk.py passes.
+_CANDIDATE_SPECS: dict[str, tuple[str, dict]] = {
+    f"vp2/RoboDesk-{name}-v2": ("sim_envs.robodesk:RoboDeskEnv", {"task": task, "package_control": True})
+    for name, task in ROBODESK_TASKS.items()}
+CANDIDATE_ENV_IDS: tuple[str, ...] = tuple(_CANDIDATE_SPECS)
+
 # Envs of the action-free pretraining corpus only (no task sets, no evaluation): the pinned library versions' tasks.
 DMC_TASKS = (
     "acrobot-swingup", "acrobot-swingup_sparse", "ball_in_cup-catch", "cartpole-balance", "cartpole-balance_sparse",
@@ -72,13 +79,13 @@ CORPUS_ENV_IDS: tuple[str, ...] = tuple(_CORPUS_SPECS)
 
 
 def register_all() -> None:
-    for env_id, (entry_point, kwargs) in {**_SPECS, **_CORPUS_SPECS}.items():
+    for env_id, (entry_point, kwargs) in {**_SPECS, **_CANDIDATE_SPECS, **_CORPUS_SPECS}.items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point=entry_point, kwargs=kwargs, disable_env_checker=True)
 
 
 def check_env_id(env_id: str) -> str:
-    if env_id not in _SPECS and env_id not in _CORPUS_SPECS:
+    if env_id not in _SPECS and env_id not in _CANDIDATE_SPECS and env_id not in _CORPUS_SPECS:
         families = sorted({e.split("/")[0] + "/..." for e in CORPUS_ENV_IDS})
         raise ValueError(f"unknown env id {env_id!r}; valid choices: {', '.join(ENV_IDS)} "
                          f"(and the pretraining-corpus envs {', '.join(families)}: sim-envs list --all)")

@@ -73,6 +73,9 @@ class RoboDeskConfig:
     controller: ArmControllerConfig = field(  # calibrated against the original's displacement, see the docstring
         default_factory=lambda: ArmControllerConfig(end_effector_step_m=0.01037, wrist_step=0.02114))
     init_joint_noise: float = 0.15  # × U[ctrl range] added to the robot's initial joints
+    # the robodesk package's physics and control loop (vp2/RoboDesk-*-v2): desk.xml's own 2 ms steps, and per action
+    # 50 full IK solves of 10 physics steps each (sim_envs.robodesk_package_control); the fields above then unused
+    package_control: bool = False
     render: RenderConfig = field(default_factory=lambda: RenderConfig(height=120, width=120, camera=PROTOCOL_CAMERA))
     crop_box: tuple[float, float, float, float] = (16.75, 25.0, 105.0, 88.75)  # of the 120×120 render
     image_size: int = 64
@@ -82,18 +85,23 @@ class RoboDeskEnv(VP2Env):
     """One RoboDesk task; 5-D action: end-effector xyz delta, wrist rotation, gripper (-1 closed, 1 open)."""
 
     def __init__(self, task: str, config: RoboDeskConfig | None = None, render_mode: str | None = "rgb_array",
-                 scoring: str = "vp2"):
+                 scoring: str = "vp2", package_control: bool = False):
         if task not in TASKS:
             raise ValueError(f"unknown RoboDesk task {task!r}; valid tasks: {', '.join(TASKS)}")
         if scoring not in SCORINGS:
             raise ValueError(f"scoring: unknown {scoring!r}; valid choices: {', '.join(SCORINGS)}")
         self.task, self.scoring = task, scoring
-        self.config = config or RoboDeskConfig()
-        self.scene = build_desk_scene(self.config.physics_timestep)
+        self.config = config or RoboDeskConfig(package_control=package_control)
+        self.scene = build_desk_scene(self.config.physics_timestep, as_package=self.config.package_control)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         super().__init__(action_dim=5, state_dim=STATE_DIM, image_size=self.config.image_size, render_mode=render_mode)
-        self._controller = ArmController(self.scene, self.config.controller)
+        if self.config.package_control:
+            from sim_envs.robodesk_package_control import PackageController
+
+            self._controller = PackageController(self.scene)
+        else:
+            self._controller = ArmController(self.scene, self.config.controller)
         self._physics_size = physics_state_size(self.model)
         self._renderer = Renderer(self.model, self.config.render)
         self._reset_block_positions = np.zeros((len(BLOCKS), 3))
@@ -113,6 +121,9 @@ class RoboDeskEnv(VP2Env):
 
     def _apply_action(self, action: np.ndarray) -> None:
         model, data, cfg = self.model, self.data, self.config
+        if cfg.package_control:  # data stays through mj_step1 at its state, as the package's legacy step leaves it
+            self._controller.apply(model, data, np.asarray(action, np.float64))
+            return
         for _ in range(cfg.control_updates_per_action):
             update_kinematics(model, data)
             data.ctrl[:NUM_ROBOT_JOINTS] = self._controller.joint_targets(data, action)

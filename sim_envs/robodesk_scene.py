@@ -55,22 +55,26 @@ class DeskScene:
         return int(self.model.joint(joint).qposadr[0])
 
 
-def build_desk_scene(physics_timestep: float) -> DeskScene:
+def build_desk_scene(physics_timestep: float, as_package: bool = False) -> DeskScene:
+    """``as_package``: the physics of desk.xml untouched (its 2 ms Euler steps, every collision pair, no gravcomp:
+    the package's controller cancels gravity itself); only the drawing changes."""
     spec = mujoco.MjSpec.from_file(desk_xml_path())
-    for body in spec.bodies:
-        if body.name.startswith("panda0_"):
-            body.gravcomp = 1.0  # set before compiling: the compiler decides whether gravcomp runs at all
-    for guided in ("drawer", "slide"):  # they run in guides and never touch the desk frame
-        exclude = spec.add_exclude()
-        exclude.bodyname1, exclude.bodyname2 = "desk", guided
+    if not as_package:
+        for body in spec.bodies:
+            if body.name.startswith("panda0_"):
+                body.gravcomp = 1.0  # set before compiling: the compiler decides whether gravcomp runs at all
+        for guided in ("drawer", "slide"):  # they run in guides and never touch the desk frame
+            exclude = spec.add_exclude()
+            exclude.bodyname1, exclude.bodyname2 = "desk", guided
     model = spec.compile()
-    model.opt.timestep = physics_timestep
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     robot_bodies = [b for b in range(model.nbody) if model.body(b).name.startswith("panda0_")]
-    for geom in range(model.ngeom):
-        if model.geom_bodyid[geom] in robot_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
-            # Robot geoms touch everything else but not each other: (2 & 1) | (1 & 2) = 0 between two of them.
-            model.geom_contype[geom], model.geom_conaffinity[geom] = ROBOT_CONTYPE, 1
+    if not as_package:
+        model.opt.timestep = physics_timestep
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        for geom in range(model.ngeom):
+            if model.geom_bodyid[geom] in robot_bodies and (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+                # Robot geoms touch everything else but not each other: (2 & 1) | (1 & 2) = 0 between two of them.
+                model.geom_contype[geom], model.geom_conaffinity[geom] = ROBOT_CONTYPE, 1
     _draw_robot_with_hulls(model, set(robot_bodies))
     model.vis.quality.numslices, model.vis.quality.numstacks = 16, 8  # coarser cylinders and spheres: 6 -> 4 ms a frame
     return DeskScene(

@@ -169,3 +169,41 @@ def test_hand_follows_the_action_with_the_elbow_at_its_limit(envs):
     assert moved[1] < -0.08, f"the hand moved only {moved[1]:.3f} m along -y"
     assert abs(moved[2]) < 0.06, f"the hand's height changed by {moved[2]:.3f} m"  # limit-blind: +0.28
     assert env.data.qpos[env.scene.qpos_address("panda0_joint4")] >= elbow_low - 1e-3
+
+
+def test_the_package_controls_ik_is_dm_controls_solve_to_round_off():
+    """vp2/RoboDesk-*-v2's controller ports dm_control's qpos_from_site_pose, which the robodesk package calls 50
+    times an action: from the same joints and target, both land on the same joints."""
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.utils.inverse_kinematics import qpos_from_site_pose
+
+    from sim_envs.robodesk_scene import desk_xml_path
+
+    env = sim_envs.make("vp2/RoboDesk-PushRed-v2").unwrapped
+    physics = dm_mujoco.Physics.from_xml_path(desk_xml_path())
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        env.reset(seed=int(rng.integers(1000)))
+        hand = env.data.site_xpos[env.scene.end_effector_site].copy()
+        target = hand + 0.01 * rng.uniform(-1, 1, 3)  # one control update's target at the package's scale
+        physics.data.qpos[:] = env.data.qpos
+        expected = qpos_from_site_pose(physics, "end_effector", target, joint_names=[
+            f"panda0_joint{i}" for i in range(1, 7)], inplace=True).qpos[:6].copy()
+        ours = env._controller.solve(env.data.qpos, target)
+        np.testing.assert_allclose(ours, expected, atol=1e-9)
+        assert np.abs(ours - env.data.qpos[:6]).max() > 1e-4  # the joints did move
+    env.close()
+
+
+def test_the_package_control_candidate_restores_state_exactly_and_moves_the_hand_as_told():
+    env = sim_envs.make("vp2/RoboDesk-PushRed-v2").unwrapped
+    env.reset(seed=3)
+    start = env.end_effector_position().copy()
+    state = env.get_state()
+    first = env.step(np.array([1.0, 0, 0, 0, -1], np.float32))[0]["image"]
+    moved = env.end_effector_position() - start
+    env.set_state(state)
+    again = env.step(np.array([1.0, 0, 0, 0, -1], np.float32))[0]["image"]
+    np.testing.assert_array_equal(first, again)
+    assert moved[0] > 0.05 and abs(moved[1]) < 0.03  # 50 updates of 1 cm towards +x, less what the servos lag
+    env.close()
