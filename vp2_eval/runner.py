@@ -201,7 +201,8 @@ def _run_locked(config: RunConfig, tasks: list[str], claims=None) -> list[dict]:
     contexts = TaskContexts(config, existing)
     from vp2_eval.extremes import ExtremeEpisodes
 
-    extremes = ExtremeEpisodes(config.out, existing) if config.extremes else None
+    with appending():  # a cooperating worker may be between an episode's GIFs and its record: wait for it
+        extremes = ExtremeEpisodes(config.out, read_records(config.out)) if config.extremes else None
     if config.backend == "ray":  # each Ray worker simulates its episodes in its own process
         ray_config = replace(config, workers=1)
         episodes = ((item[:3], outcome) for item, outcome in parallel.imap_unordered(
