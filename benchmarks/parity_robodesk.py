@@ -163,6 +163,8 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), help=f"of {', '.join(TASKS)}")
     parser.add_argument("--sequences", type=int, default=4, help="per kind (scripted: per noise level)")
     parser.add_argument("--env-version", default="v1", help="which of our RoboDesk envs (vp2/RoboDesk-*-VERSION)")
+    parser.add_argument("--env-kwargs", default="{}", help="JSON keyword arguments for our env, e.g. "
+                        "'{\"package_physics_timestep\": 0.004}' for a v2 candidate on coarser steps")
     parser.add_argument("--out", default="results/parity_robodesk", help="writes OUT.json and OUT.md")
     args = parser.parse_args()
     unknown = [t for t in args.tasks if t not in TASKS]
@@ -172,17 +174,24 @@ def main() -> None:
         parser.error(f"--sequences must be >= 1, got {args.sequences}")
     if not os.path.isfile(args.reference_python):
         parser.error(f"--reference-python: no such interpreter {args.reference_python}")
+    try:
+        env_kwargs = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as error:
+        parser.error(f"--env-kwargs: not JSON ({error})")
+    if not isinstance(env_kwargs, dict):
+        parser.error("--env-kwargs: give a JSON object of keyword arguments")
     env_ids = {t: f"{ENV_IDS[t]}-{args.env_version}" for t in args.tasks}
     missing = [e for e in env_ids.values() if e not in (*sim_envs.ENV_IDS, *sim_envs.CANDIDATE_ENV_IDS)]
     if missing:
         parser.error(f"--env-version: no env {', '.join(missing)}")
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    record = {"command": "benchmarks/parity_robodesk.py --sequences %d --env-version %s" % (args.sequences,
-              args.env_version), "cpu": cpu_model(), "date": time.strftime("%Y-%m-%d"), "steps": STEPS, "tasks": {}}
+    record = {"command": "benchmarks/parity_robodesk.py --sequences %d --env-version %s --env-kwargs '%s'" % (
+              args.sequences, args.env_version, args.env_kwargs), "cpu": cpu_model(),
+              "date": time.strftime("%Y-%m-%d"), "steps": STEPS, "tasks": {}}
     lines = []
     for task in args.tasks:
         env_id = env_ids[task]
-        env = sim_envs.make(env_id)
+        env = sim_envs.make(env_id, **env_kwargs)
         kinds = [f"scripted_{noise}" for noise in NOISES] + ["random"]
         seeds = {kind: [1000 * k + i for i in range(args.sequences)] for k, kind in enumerate(kinds)}
         every_seed = [s for kind in kinds for s in seeds[kind]]

@@ -74,8 +74,11 @@ class RoboDeskConfig:
         default_factory=lambda: ArmControllerConfig(end_effector_step_m=0.01037, wrist_step=0.02114))
     init_joint_noise: float = 0.15  # × U[ctrl range] added to the robot's initial joints
     # the robodesk package's physics and control loop (vp2/RoboDesk-*-v2): desk.xml's own 2 ms steps, and per action
-    # 50 full IK solves of 10 physics steps each (sim_envs.robodesk_package_control); the fields above then unused
+    # 50 full IK solves of 10 physics steps each (sim_envs.robodesk_package_control); the fields above then unused.
+    # package_physics_timestep: the steps of each 20 ms update (2 ms: the package's; coarser for speed, as the
+    # parity harness allows)
     package_control: bool = False
+    package_physics_timestep: float = 0.002
     render: RenderConfig = field(default_factory=lambda: RenderConfig(height=120, width=120, camera=PROTOCOL_CAMERA))
     crop_box: tuple[float, float, float, float] = (16.75, 25.0, 105.0, 88.75)  # of the 120×120 render
     image_size: int = 64
@@ -85,21 +88,28 @@ class RoboDeskEnv(VP2Env):
     """One RoboDesk task; 5-D action: end-effector xyz delta, wrist rotation, gripper (-1 closed, 1 open)."""
 
     def __init__(self, task: str, config: RoboDeskConfig | None = None, render_mode: str | None = "rgb_array",
-                 scoring: str = "vp2", package_control: bool = False):
+                 scoring: str = "vp2", package_control: bool = False, package_physics_timestep: float = 0.002):
         if task not in TASKS:
             raise ValueError(f"unknown RoboDesk task {task!r}; valid tasks: {', '.join(TASKS)}")
         if scoring not in SCORINGS:
             raise ValueError(f"scoring: unknown {scoring!r}; valid choices: {', '.join(SCORINGS)}")
         self.task, self.scoring = task, scoring
-        self.config = config or RoboDeskConfig(package_control=package_control)
+        self.config = config or RoboDeskConfig(package_control=package_control,
+                                               package_physics_timestep=package_physics_timestep)
         self.scene = build_desk_scene(self.config.physics_timestep, as_package=self.config.package_control)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         super().__init__(action_dim=5, state_dim=STATE_DIM, image_size=self.config.image_size, render_mode=render_mode)
         if self.config.package_control:
-            from sim_envs.robodesk_package_control import PackageController
+            from sim_envs.robodesk_package_control import PackageControlConfig, PackageController
 
-            self._controller = PackageController(self.scene)
+            timestep = self.config.package_physics_timestep
+            steps = round(PackageControlConfig.update_seconds / timestep)
+            if steps < 1 or abs(steps * timestep - PackageControlConfig.update_seconds) > 1e-9:
+                raise ValueError(f"package_physics_timestep: {timestep} s does not divide the package's "
+                                 f"{PackageControlConfig.update_seconds} s control update")
+            self.model.opt.timestep = timestep
+            self._controller = PackageController(self.scene, PackageControlConfig(physics_steps_per_update=steps))
         else:
             self._controller = ArmController(self.scene, self.config.controller)
         self._physics_size = physics_state_size(self.model)

@@ -21,6 +21,7 @@ from sim_envs.robodesk_scene import NUM_ROBOT_JOINTS, DeskScene, inverse_3x3
 class PackageControlConfig:
     """dm_control's ``qpos_from_site_pose`` defaults and the package's scales."""
 
+    update_seconds = 0.02  # of simulated time per control update: 10 of desk.xml's 2 ms steps (a class constant)
     updates_per_action: int = 50  # VP²'s action_repeat
     physics_steps_per_update: int = 10
     end_effector_scale: float = 0.01

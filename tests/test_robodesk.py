@@ -207,3 +207,8 @@ def test_the_package_control_candidate_restores_state_exactly_and_moves_the_hand
     np.testing.assert_array_equal(first, again)
     assert moved[0] > 0.05 and abs(moved[1]) < 0.03  # 50 updates of 1 cm towards +x, less what the servos lag
     env.close()
+
+
+def test_a_package_physics_step_that_does_not_divide_the_control_update_is_refused():
+    with pytest.raises(ValueError, match="package_physics_timestep: 0.003 s does not divide the package's 0.02 s"):
+        sim_envs.make("vp2/RoboDesk-PushRed-v2", package_physics_timestep=0.003)
