@@ -156,20 +156,21 @@ def test_a_console_script_stopped_before_its_own_handler_says_so_in_one_line(cap
     assert signal.getsignal(signal.SIGTERM) == before  # the command's handler does not outlive it
 
 
-def test_console_scripts_stop_quietly_when_their_reader_goes_away():
-    """`sim-envs list | head -1`, `data-gen info FILE | head`: no BrokenPipeError traceback on stderr."""
+@pytest.mark.parametrize("module, argv", [("sim_envs.cli", ["list", "--all"]), ("vp2_eval.cli", ["models"])])
+def test_console_scripts_stop_quietly_when_their_reader_goes_away(module, argv):
+    """`sim-envs list | head -1`, `vp2-eval models | head -1`: no BrokenPipeError traceback or error line."""
     import os
     import subprocess
     import sys
 
-    script = "import sys; from sim_envs.cli import main; sys.exit(main(['list', '--all']))"
+    script = f"import sys; from {module} import main; sys.exit(main({argv!r}))"
     reader, writer = os.pipe()
     os.close(reader)  # the reader is gone before the first line is written
     result = subprocess.run([sys.executable, "-c", script], stdout=writer, stderr=subprocess.PIPE, text=True,
                             timeout=120)
     os.close(writer)
     assert "Traceback" not in result.stderr and "BrokenPipeError" not in result.stderr, result.stderr
-    assert result.returncode == 141
+    assert "error" not in result.stderr and result.returncode == 141, result.stderr
 
 
 @pytest.mark.parametrize("env_id", ["vp2/RobosuitePush-v2", "vp2/RobosuitePush-v1", "vp2/RoboDesk-PushRed-v1"])

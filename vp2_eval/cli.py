@@ -91,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as error:  # a failure at run time (ModelError: a model that broke the contract; a worker)
         print(f"vp2-eval: error: {error}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # its reader went away (vp2-eval models | head): console_script ends quietly
+        raise
     except OSError as error:  # a full disk, a folder gone: finished episodes are kept, the same command resumes
         print(f"vp2-eval: error: {error.filename or 'writing'}: {error.strerror}; finished episodes are kept, "
               "rerun the same command to go on", file=sys.stderr)
