@@ -49,12 +49,15 @@ def write_text_atomically(path: str, text: str) -> None:
 
 
 class OutputLock:
-    """An exclusive advisory lock on ``<output>.lock``, held from ``__enter__`` to ``__exit__``. Another holder makes
-    ``__enter__`` raise ``error_type`` at once, naming the holder's pid and host and what to do."""
+    """An advisory lock on ``<output>.lock``, held from ``__enter__`` to ``__exit__``: exclusive, or ``shared`` among
+    cooperating holders (which all name themselves ``holder``). A conflicting holder makes ``__enter__`` raise
+    ``error_type`` at once, naming what the lock file says of its holder (pid and host) and what to do."""
 
-    def __init__(self, output: str, program: str, advice: str, error_type: type[Exception] = RuntimeError):
+    def __init__(self, output: str, program: str, advice: str, error_type: type[Exception] = RuntimeError,
+                 shared: bool = False, holder: str = ""):
         self.path, self.handle = output + ".lock", None
         self.output, self.program, self.advice, self.error_type = output, program, advice, error_type
+        self.shared, self.holder = shared, holder
 
     def __enter__(self) -> "OutputLock":
         import fcntl
@@ -62,7 +65,7 @@ class OutputLock:
 
         handle = open(self.path, "a+")
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(handle, (fcntl.LOCK_SH if self.shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.seek(0)
             holder = handle.read().strip() or "unknown"
@@ -71,7 +74,7 @@ class OutputLock:
                                   f"{self.advice}") from None
         handle.seek(0)
         handle.truncate()
-        handle.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+        handle.write((self.holder or f"pid {os.getpid()} on {socket.gethostname()}") + "\n")
         handle.flush()
         self.handle = handle
         return self

@@ -31,20 +31,11 @@ class EpisodeClaims:
         self._worker_lock = None
 
     def __enter__(self) -> "EpisodeClaims":
-        run_lock = open(self.out + ".lock", "a+")
-        try:
-            fcntl.flock(run_lock, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            run_lock.seek(0)
-            holder = run_lock.read().strip() or "unknown"
-            run_lock.close()
-            raise ResultsError(f"{self.out} is being written by a vp2-eval run without --cooperate ({holder}); wait "
-                               "for it to end, or give this run another --out") from None
-        run_lock.seek(0)
-        run_lock.truncate()  # what a run without --cooperate names when it refuses
-        run_lock.write(f"cooperating workers: {self.workers}/\n")
-        run_lock.flush()
-        self._run_lock = run_lock
+        from sim_envs.files import OutputLock
+
+        self._run_lock = OutputLock(self.out, "vp2-eval run, without --cooperate,",
+                                    "wait for it to end, or give this run another --out", ResultsError, shared=True,
+                                    holder=f"cooperating workers: {self.workers}/").__enter__()
         os.makedirs(self.workers, exist_ok=True)
         self._worker_lock = open(os.path.join(self.workers, self.name + ".lock"), "w")
         fcntl.flock(self._worker_lock, fcntl.LOCK_EX)
@@ -55,7 +46,7 @@ class EpisodeClaims:
             os.unlink(self._worker_lock.name)  # others then find this worker gone, as they would find a dead one
             self._worker_lock.close()
         if self._run_lock is not None:
-            self._run_lock.close()
+            self._run_lock.__exit__()
         self._run_lock = self._worker_lock = None
 
     @contextlib.contextmanager

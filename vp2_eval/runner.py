@@ -202,7 +202,8 @@ def _run_locked(config: RunConfig, tasks: list[str], claims=None) -> list[dict]:
     from vp2_eval.extremes import ExtremeEpisodes
 
     with appending():  # a cooperating worker may be between an episode's GIFs and its record: wait for it
-        extremes = ExtremeEpisodes(config.out, read_records(config.out)) if config.extremes else None
+        recorded = read_records(config.out) if claims is not None else existing  # others may have added some
+        extremes = ExtremeEpisodes(config.out, recorded) if config.extremes else None
     if config.backend == "ray":  # each Ray worker simulates its episodes in its own process
         ray_config = replace(config, workers=1)
         episodes = ((item[:3], outcome) for item, outcome in parallel.imap_unordered(
