@@ -103,9 +103,11 @@ def start_from_qpos(env, qpos) -> None:
     """Our env in the package's reset state (same model layout): robot at rest, blocks' reset positions there."""
     env.reset(seed=0)
     desk = env.unwrapped
+    # as the package's reset: fresh data (its solver warm start zero), the qpos, one forward; with any other warm
+    # start the first steps differ at round-off, which the package's IK grows to centimetres (docs/decisions)
+    mujoco.mj_resetData(desk.model, desk.data)
     desk.data.qpos[:] = qpos
-    desk.data.qvel[:] = 0.0
-    desk.data.ctrl[:9] = desk.data.qpos[:9]
+    desk.data.qvel[:] = 0.0  # and ctrl 0, as the package leaves it
     mujoco.mj_forward(desk.model, desk.data)
     state = desk.get_state()
     state[-3 * len(BLOCKS):] = desk.block_positions().ravel()

@@ -117,6 +117,15 @@ class RoboDeskEnv(VP2Env):
         self._reset_block_positions = np.zeros((len(BLOCKS), 3))
         self._state_name = f"RoboDesk {task}"
 
+    def _validate_action(self, action) -> np.ndarray:
+        """Shape and finiteness checked; with the package's control loop not clipped: the package moves the hand
+        1 cm × action per repeat whatever its size, and VP²'s scripts send actions beyond ±1 (planners clip their
+        own samples)."""
+        if not self.config.package_control:
+            return super()._validate_action(action)
+        super()._validate_action(action)
+        return np.asarray(action, dtype=np.float64)
+
     # --- simulator readouts ---------------------------------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator) -> None:
         model, data, cfg = self.model, self.data, self.config
@@ -125,7 +134,8 @@ class RoboDeskEnv(VP2Env):
             data.qpos[self.scene.qpos_address(joint) + index] += scale * rng.random() + constant
         low, high = model.actuator_ctrlrange[:NUM_ROBOT_JOINTS].T
         data.qpos[:NUM_ROBOT_JOINTS] = ROBOT_INIT_QPOS + cfg.init_joint_noise * rng.uniform(low, high)
-        data.ctrl[:NUM_ROBOT_JOINTS] = data.qpos[:NUM_ROBOT_JOINTS]  # hold still until the first action
+        if not cfg.package_control:  # the package leaves ctrl at 0 (its first action sets it; the warm start differs)
+            data.ctrl[:NUM_ROBOT_JOINTS] = data.qpos[:NUM_ROBOT_JOINTS]  # hold still until the first action
         mujoco.mj_forward(model, data)
         self._reset_block_positions = data.xpos[self.scene.block_body_ids].copy()  # a copy, not a view
 
@@ -147,6 +157,19 @@ class RoboDeskEnv(VP2Env):
 
     def end_effector_position(self) -> np.ndarray:
         return self.data.site_xpos[self.scene.end_effector_site].copy()
+
+    # named readouts, as the original's scripts read them (body centre, site, geom centre, joint position)
+    def body_position(self, body: str) -> np.ndarray:
+        return self.data.xpos[self.model.body(body).id].copy()
+
+    def site_position(self, site: str) -> np.ndarray:
+        return self.data.site_xpos[self.model.site(site).id].copy()
+
+    def geom_position(self, geom: str) -> np.ndarray:
+        return self.data.geom_xpos[self.model.geom(geom).id].copy()
+
+    def joint_position(self, joint: str) -> float:
+        return self._joint_qpos(joint)
 
     def block_positions(self) -> np.ndarray:
         """(3, 3) current positions of ball, upright block, flat block."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from sim_envs.robodesk_scene import NUM_ROBOT_JOINTS, DeskScene, inverse_3x3
+from sim_envs.robodesk_scene import NUM_ROBOT_JOINTS, DeskScene
 
 
 @dataclass(frozen=True)
@@ -57,10 +57,14 @@ class PackageController:
                 break
             mujoco.mj_jacSite(model, data, self._jac, None, site)
             jac = self._jac[:, dofs]  # (3, 6)
-            normal = jac @ jac.T  # J Jᵀ: the minimum-norm step is Jᵀ (J Jᵀ + λ)⁻¹ e, the package's lstsq / solve
+            # dm_control's nullspace_method, call for call: near convergence its lstsq on the rank-3 JᵀJ (rcond -1)
+            # turns round-off into a null-space step of up to max_update_norm, and the package's arm follows it
+            hessian, gradient = jac.T.dot(jac), jac.T.dot(error)
             if error_norm > cfg.regularization_threshold:
-                normal.flat[::4] += cfg.regularization_strength
-            step = jac.T @ (inverse_3x3(normal) @ error)
+                hessian += np.eye(len(dofs)) * cfg.regularization_strength
+                step = np.linalg.solve(hessian, gradient)
+            else:
+                step = np.linalg.lstsq(hessian, gradient, rcond=-1)[0]
             step_norm = float(np.sqrt(step @ step))
             if error_norm / step_norm > cfg.progress_threshold:
                 break
@@ -86,12 +90,14 @@ class PackageController:
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData, action: np.ndarray) -> None:
         """One action; ``data`` must be through ``mj_step1`` (or ``mj_forward``) at its state, and is so after."""
+        ctrl, applied, bias = (array[:NUM_ROBOT_JOINTS] for array in (data.ctrl, data.qfrc_applied, data.qfrc_bias))
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         for _ in range(self.config.updates_per_action):
-            data.ctrl[:NUM_ROBOT_JOINTS] = self.targets(data, action)
+            ctrl[:] = self.targets(data, action)
             for _ in range(self.config.physics_steps_per_update):
-                data.qfrc_applied[:NUM_ROBOT_JOINTS] = data.qfrc_bias[:NUM_ROBOT_JOINTS]  # gravity, Coriolis
-                mujoco.mj_step2(model, data)
-                mujoco.mj_step1(model, data)
+                applied[:] = bias  # gravity and Coriolis cancelled, as the package does before each step
+                step2(model, data)
+                step1(model, data)
 
 
 def _site_kinematics(model: mujoco.MjModel, data: mujoco.MjData) -> None:

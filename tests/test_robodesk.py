@@ -171,9 +171,11 @@ def test_hand_follows_the_action_with_the_elbow_at_its_limit(envs):
     assert env.data.qpos[env.scene.qpos_address("panda0_joint4")] >= elbow_low - 1e-3
 
 
-def test_the_package_controls_ik_is_dm_controls_solve_to_round_off():
+def test_the_package_controls_ik_is_dm_controls_solve_bit_for_bit():
     """vp2/RoboDesk-*-v2's controller ports dm_control's qpos_from_site_pose, which the robodesk package calls 50
-    times an action: from the same joints and target, both land on the same joints."""
+    times an action: from the same joints and target, both land on the same joints, to the last bit (near
+    convergence dm_control's lstsq turns round-off into a null-space step of millimetres; a port that is only
+    equal to round-off parts from the package by centimetres within a few steps of contact)."""
     from dm_control import mujoco as dm_mujoco
     from dm_control.utils.inverse_kinematics import qpos_from_site_pose
 
@@ -182,16 +184,51 @@ def test_the_package_controls_ik_is_dm_controls_solve_to_round_off():
     env = sim_envs.make("vp2/RoboDesk-PushRed-v2").unwrapped
     physics = dm_mujoco.Physics.from_xml_path(desk_xml_path())
     rng = np.random.default_rng(0)
-    for _ in range(5):
+    for _ in range(40):
         env.reset(seed=int(rng.integers(1000)))
         hand = env.data.site_xpos[env.scene.end_effector_site].copy()
-        target = hand + 0.01 * rng.uniform(-1, 1, 3)  # one control update's target at the package's scale
+        target = hand + 0.01 * rng.uniform(-2, 2, 3)  # one control update's target at the package's scale
         physics.data.qpos[:] = env.data.qpos
         expected = qpos_from_site_pose(physics, "end_effector", target, joint_names=[
             f"panda0_joint{i}" for i in range(1, 7)], inplace=True).qpos[:6].copy()
         ours = env._controller.solve(env.data.qpos, target)
-        np.testing.assert_allclose(ours, expected, atol=1e-9)
+        np.testing.assert_array_equal(ours, expected)
         assert np.abs(ours - env.data.qpos[:6]).max() > 1e-4  # the joints did move
+    env.close()
+
+
+def test_a_v2_action_is_the_packages_control_loop_bit_for_bit():
+    """One action of vp2/RoboDesk-*-v2 against the robodesk package's step, written out on dm_control's Physics (its
+    50 IK solves in place on a copy, 10 legacy steps each with gravity and Coriolis cancelled), from the package's
+    reset: fresh data, the joints, one forward, ctrl left at 0."""
+    from dm_control import mujoco as dm_mujoco
+    from dm_control.utils.inverse_kinematics import qpos_from_site_pose
+
+    from sim_envs.robodesk_scene import desk_xml_path
+
+    env = sim_envs.make("vp2/RoboDesk-UprightBlockOffTable-v2").unwrapped
+    env.reset(seed=5)
+    physics = dm_mujoco.Physics.from_xml_path(desk_xml_path())
+    physics.reset()
+    physics.data.qpos[:] = env.data.qpos
+    physics.forward()
+    solver = physics.copy(share_model=True)
+    low, high = physics.model.actuator_ctrlrange.T
+    action = np.array([1.7, 1.2, 0.6, 0.3, -0.2])  # beyond ±1, as VP²'s scripts send: neither side clips
+    for _ in range(50):
+        joints = qpos_from_site_pose(solver, "end_effector", physics.named.data.site_xpos["end_effector"]
+                                     + 0.01 * action[:3], joint_names=[f"panda0_joint{i}" for i in range(1, 7)],
+                                     inplace=True).qpos[:9].copy()
+        joints[6] = np.clip(0.02 * ((action[3] + 1) * (high[6] - low[6]) / 2 + low[6]) + physics.data.qpos[6],
+                            low[6], high[6])
+        joints[7] = joints[8] = (action[4] + 1) * (high[7] - low[7]) / 2 + low[7]
+        for _ in range(10):
+            physics.data.ctrl[:9] = joints
+            physics.data.qfrc_applied[:9] = physics.data.qfrc_bias[:9]
+            physics.step()
+        solver.data.qpos[:] = physics.data.qpos
+    env.step(action)
+    np.testing.assert_array_equal(env.data.qpos, physics.data.qpos)
     env.close()
 
 

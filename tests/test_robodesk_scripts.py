@@ -67,3 +67,54 @@ def test_data_gen_tasks_builds_robodesk_instances(tmp_path):
         assert env.unwrapped.success()
         np.testing.assert_array_equal(env.render(), instance.goal_image)
     env.close()
+
+
+# --- vp2/RoboDesk-*-v2: VP²'s own scripts ----------------------------------------------------------------------------
+
+def test_v2_envs_get_vp2s_scripts_and_its_unclipped_noise():
+    from data_gen.policies.base import Perturbed
+    from data_gen.policies.vp2_robodesk_scripts import VP2RoboDeskScript
+
+    for env_id, task in TASK_OF_ENV_ID.items():
+        v2 = env_id.replace("-v1", "-v2")
+        assert isinstance(make_policy("scripted", v2, NoiseConfig()), VP2RoboDeskScript)
+        noisy = make_policy("scripted", v2, NoiseConfig(std=0.1))
+        assert isinstance(noisy, Perturbed) and not noisy.clip and noisy.policy.task == task
+
+
+def test_the_proportional_step_keeps_the_originals_short_step_arithmetic():
+    from data_gen.policies.vp2_robodesk_scripts import proportional_step
+
+    np.testing.assert_allclose(proportional_step(np.zeros(3), np.array([0.3, 0, 0])), [1.5, 0, 0])  # not clipped
+    # shorter than 0.1 after the gain: the scaled offset over the unscaled distance, times 0.1 (length 5 × 0.1)
+    np.testing.assert_allclose(proportional_step(np.zeros(3), np.array([0.01, 0, 0])), [0.5, 0, 0])
+    np.testing.assert_allclose(proportional_step(np.zeros(3), np.array([0.0, 0.01, 0]), (5.0, 2.0, 5.0)), [0, 0.2, 0])
+
+
+def test_v2_applies_actions_beyond_one_as_the_package_does_and_v1_clips_them():
+    moved = {}
+    for version in ("v1", "v2"):
+        env = sim_envs.make(f"vp2/RoboDesk-PushBlue-{version}").unwrapped
+        for size in (1.0, 2.0):
+            env.reset(seed=3)
+            start = env.end_effector_position()
+            env.step(np.array([0.0, 0.0, size, 0.0, 0.0]))
+            moved[version, size] = env.end_effector_position()[2] - start[2]
+        env.close()
+    assert moved["v1", 2.0] == pytest.approx(moved["v1", 1.0], abs=1e-9)
+    assert moved["v2", 2.0] > 1.5 * moved["v2", 1.0] > 0.1
+
+
+def test_vp2s_button_script_presses_the_blue_button():
+    env = sim_envs.make("vp2/RoboDesk-PushBlue-v2")
+    observation, _ = env.reset(seed=1)
+    policy = make_policy("scripted", "vp2/RoboDesk-PushBlue-v2", NoiseConfig())
+    policy.reset(env, np.random.default_rng(0), 0)
+    solved_at = None
+    for step in range(8):
+        observation = env.step(policy.act(env, observation))[0]
+        if env.unwrapped.success():
+            solved_at = step + 1
+            break
+    assert solved_at is not None, "VP²'s script did not press the blue button in 8 steps from reset seed 1"
+    env.close()

@@ -39,11 +39,17 @@ def make_policy(name: str, env_id: str, noise: NoiseConfig) -> Policy:
         from data_gen.policies.vp2_pusher import VP2Pusher
 
         policy = VP2Pusher()
-    elif env_id in _robodesk_env_ids() or env_id.removesuffix("-v2") + "-v1" in _robodesk_env_ids():
+    elif env_id in _robodesk_env_ids():
         from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID, RoboDeskScript
 
-        # a parity candidate (vp2/RoboDesk-*-v2) is played by its v1 task's script: the harness replays both
-        policy = RoboDeskScript(TASK_OF_ENV_ID[env_id.removesuffix("-v2") + "-v1" if env_id.endswith("-v2") else env_id])
+        policy = RoboDeskScript(TASK_OF_ENV_ID[env_id])
+    elif env_id.removesuffix("-v2") + "-v1" in _robodesk_env_ids():
+        from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID
+        from data_gen.policies.vp2_robodesk_scripts import vp2_robodesk_script
+
+        # vp2/RoboDesk-*-v2: VP²'s own scripts, and its noise wrapper's unclipped actions (the package clips none)
+        policy = vp2_robodesk_script(TASK_OF_ENV_ID[env_id.removesuffix("-v2") + "-v1"])
+        return Perturbed(policy, noise, clip=False) if noise.std > 0 else policy
     elif env_id in _metaworld_env_ids():
         from data_gen.policies.metaworld_experts import MetaWorldExpert, metaworld_task_of
 

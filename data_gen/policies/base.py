@@ -28,10 +28,11 @@ class NoiseConfig:
 
 
 class Perturbed(Policy):
-    """Adds (optionally time-correlated) Gaussian noise to another policy's actions, clipped to the action box."""
+    """Adds (optionally time-correlated) Gaussian noise to another policy's actions, clipped to the action box unless
+    ``clip`` is off (VP²'s RoboDesk noise wrapper does not clip, nor does the package)."""
 
-    def __init__(self, policy: Policy, noise: NoiseConfig):
-        self.policy, self.noise = policy, noise
+    def __init__(self, policy: Policy, noise: NoiseConfig, clip: bool = True):
+        self.policy, self.noise, self.clip = policy, noise, clip
 
     def reset(self, env, rng, episode_index):
         super().reset(env, rng, episode_index)
@@ -42,7 +43,8 @@ class Perturbed(Policy):
         action = self.policy.act(env, observation)
         epsilon = self.rng.normal(size=action.shape)
         self._previous = self.noise.beta * self._previous + (1.0 - self.noise.beta) * epsilon * self.noise.std
-        return np.clip(action + self._previous, -1.0, 1.0)
+        noisy = action + self._previous
+        return np.clip(noisy, -1.0, 1.0) if self.clip else noisy
 
     def accept(self, env, initial_state):
         return self.policy.accept(env, initial_state)
