@@ -4,7 +4,8 @@ The package runs under ``--reference-python`` (gym + dm_control; venv: benchmark
 its frames are blanked while states are compared, and its step + frame is timed with real frames. Per task,
 15-action sequences (our script at noise 0.1 and 0.2, replayed on the package; uniform random) are played from the
 package's reset copied into ours. Reported: end-effector, block and joint errors (median, p90 per step) and success
-agreement after the last step under VP² scoring. Targets (issue "RoboDesk parity"): blocks ≤ 1 cm at p90 after 15
+agreement after the last step under VP² scoring; and a floor, ours against ours from a start nudged by 1e-12 rad
+(where ours equals the package bit for bit, how far the package parts from itself on round-off). Targets (issue "RoboDesk parity"): blocks ≤ 1 cm at p90 after 15
 steps, agreement ≥ 95 %, ours ≥ 20× faster. Writes OUT.json and OUT.md; docs/decisions/robodesk-parity.md.
 
     .venv/bin/python benchmarks/parity_robodesk.py --reference-python /tmp/refvenv/bin/python [--sequences 4]
@@ -34,6 +35,7 @@ NOISES = (0.1, 0.2)
 TARGET_BLOCK_P90_M = 0.01
 TARGET_AGREEMENT = 0.95
 TARGET_SPEEDUP = 20.0
+NUDGE_RAD = 1e-12  # the floor's start perturbation: round-off-sized
 ENV_IDS = {task: f"vp2/RoboDesk-{''.join(w.capitalize() for w in task.split('_'))}" for task in TASKS}
 
 # Runs under the reference interpreter. "reset": the package's reset qpos per seed; "play": the readouts after each
@@ -211,6 +213,11 @@ def main() -> None:
             "mode": "play", "task": task, "seeds": every_seed, "timed_steps": 3,
             "actions": [actions[s].tolist() for s in every_seed]})
         ours, step_s = zip(*(play_ours(env, qpos[s], actions[s]) for s in every_seed))
+        # the floor: ours against ours from a start nudged by NUDGE_RAD in the first arm joint. Where ours equals the
+        # package bit for bit, this is how far the package parts from itself on round-off-sized differences
+        nudged = [play_ours(env, qpos[s] + np.eye(len(qpos[s]))[0] * NUDGE_RAD, actions[s])[0] for s in every_seed]
+        floor = errors(nudged, list(ours))
+        floor_agreement = float(np.mean([a[-1]["success"] == b[-1]["success"] for a, b in zip(nudged, ours)]))
         env.reset(seed=0)
         start = time.perf_counter()
         for action in np.random.default_rng(0).uniform(-1, 1, (10, 5)).astype(np.float32):
@@ -235,6 +242,8 @@ def main() -> None:
         speedup = reference["step_frame_s"] / ours_step_frame
         record["tasks"][task] = {
             "env_id": env_id, "kinds": by_kind, "success_agreement": agreement, "block_p90_final_m": block_p90,
+            "floor_block_p90_final_m": max(float(np.percentile(floor[b][:, -1], 90)) for b in BLOCKS),
+            "floor_success_agreement": floor_agreement, "floor_nudge_rad": NUDGE_RAD,
             "reference_step_frame_s": reference["step_frame_s"], "ours_step_frame_s": ours_step_frame,
             "speedup": speedup, "ours_step_s": float(np.mean(step_s)), "seconds": time.perf_counter() - started,
             "targets_met": {"blocks": block_p90 <= TARGET_BLOCK_P90_M, "agreement": agreement >= TARGET_AGREEMENT,
@@ -254,11 +263,13 @@ def main() -> None:
             lines.append(f"| {task} | {kind} | {100 * p['end_effector']:.2f} | "
                          + " | ".join(f"{100 * p[b]:.2f}" for b in BLOCKS) + " | "
                          + " | ".join(f"{p[j]:.4f}" for j in JOINTS) + f" | {100 * k['success_agreement']:.0f} % |")
-    lines += ["", "| task | blocks p90 after 15 steps (cm) | success agreement | step + frame: package / ours (ms) "
-              "| speed-up | targets met (blocks ≤ 1 cm, agreement ≥ 95 %, ≥ 20×) |", "|---|---|---|---|---|---|"]
+    lines += ["", "| task | blocks p90 after 15 steps (cm) | success agreement | floor: blocks p90 (cm) / agreement "
+              f"(ours from a start nudged {NUDGE_RAD:g} rad) | step + frame: package / ours (ms) "
+              "| speed-up | targets met (blocks ≤ 1 cm, agreement ≥ 95 %, ≥ 20×) |", "|---|---|---|---|---|---|---|"]
     for task, r in record["tasks"].items():
         met = ", ".join(name for name, ok in r["targets_met"].items() if ok) or "none"
         lines.append(f"| {task} | {100 * r['block_p90_final_m']:.2f} | {100 * r['success_agreement']:.0f} % | "
+                     f"{100 * r['floor_block_p90_final_m']:.2f} / {100 * r['floor_success_agreement']:.0f} % | "
                      f"{1000 * r['reference_step_frame_s']:.0f} / {1000 * r['ours_step_frame_s']:.1f} | "
                      f"{r['speedup']:.0f}× | {met} |")
 

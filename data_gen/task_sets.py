@@ -5,7 +5,8 @@ An instance is made by resetting the env with its seed and running the noise-fre
 the first solved state of a success-defined task, is the goal, so every goal is reachable, and the goal image is
 rendered from it. The benchmark's push (vp2/RobosuitePush-v2) follows VP² instead: its instance starts partway along
 one trajectory of the protocol's pusher, noise included, and the goal is that trajectory's last state (see
-PARTWAY_STARTS for where the start lies, and why). Everything derives from the suite seed, the env id and the instance index, so the same command
+PARTWAY_STARTS for where the start lies, and why); so does RoboDesk v2 (vp2/RoboDesk-*-v2): its instance starts at the
+reset and its goal is the last state of VP²'s own noisy script (VP2_SCRIPTED_GOALS). Everything derives from the suite seed, the env id and the instance index, so the same command
 writes the same states and images. Files carry TASK_SET_VERSION and the env id with its -vN suffix; loading refuses a
 file whose version or env no longer matches. Each instance's fingerprint names it in vp2-eval's records.
 """
@@ -22,15 +23,17 @@ import numpy as np
 from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 
 TASK_SET_FORMAT = "adaworld-robot/task-set"
-# 5: RobosuitePush-v2 instances whose goal the script reaches after the protocol's pause; 4: RobosuitePush-v2, start
-# indices; 3: RoboDesk-*-v1 (limit-aware IK), scripted drawer goals
-TASK_SET_VERSION = 5
-READABLE_VERSIONS = (3, 4, 5)  # earlier files' instances stay valid ones of their envs; records name the version
+# 6: RoboDesk-*-v2 instances as VP² builds them (VP2_SCRIPTED_GOALS); 5: RobosuitePush-v2 instances whose goal the
+# script reaches after the protocol's pause; 4: RobosuitePush-v2, start indices; 3: RoboDesk-*-v1 (limit-aware IK),
+# scripted drawer goals
+TASK_SET_VERSION = 6
+READABLE_VERSIONS = (3, 4, 5, 6)  # earlier files' instances stay valid ones of their envs; records name the version
 
 ROBOSUITE = ("vp2/RobosuitePush-v2",)
 LEGACY_ROBOSUITE = ("vp2/RobosuitePush-v1",)  # kept so its task file and old records still load
 ROBODESK = tuple(f"vp2/RoboDesk-{name}-v1" for name in (
     "PushRed", "PushGreen", "PushBlue", "OpenSlide", "OpenDrawer", "UprightBlockOffTable", "FlatBlockOffTable"))
+ROBODESK_V2 = tuple(env_id.replace("-v1", "-v2") for env_id in ROBODESK)  # the package's physics, bit for bit
 METAWORLD = tuple(f"vp2/MetaWorld-{name}-v0" for name in (
     "Push", "PushWall", "ButtonPress", "ButtonPressTopdown", "ButtonPressWall"))
 # suite -> {env id: instances}
@@ -39,6 +42,7 @@ SUITES: dict[str, dict[str, int]] = {
     "robosuite": {e: 100 for e in ROBOSUITE},
     "robosuite-v1": {e: 100 for e in LEGACY_ROBOSUITE},
     "robodesk": {e: 30 for e in ROBODESK},
+    "robodesk-v2": {e: 30 for e in ROBODESK_V2},
     "metaworld": {e: 30 for e in METAWORLD},
 }
 
@@ -105,6 +109,16 @@ def instance_seed(suite_seed: int, env_id: str, index: int, attempt: int) -> int
 # still reach the goal: in 10 of the first 15 oracle failures on version 4 they did not (the hand's descent onto an
 # object's rim decides the push, and a 1 s pause changes its outcome; benchmarks/push_oracle_failures.py).
 PARTWAY_STARTS = {"vp2/RobosuitePush-v2": (14, 24)}
+
+# RoboDesk as VP² builds it (vp2/RoboDesk-*-v2): the start is the reset (VP²'s robodesk config: traj_start_idx 0), and
+# the goal is the last state of one trajectory of VP²'s own script for the task, perturbed with the protocol's
+# noise; no goal is filtered for success (the goals file is not public). (steps, noise std): 30 steps, the length
+# of VP²'s run_scripted_trajectory.py, and 0.1, the lower of its two training noise levels. How often such a last
+# state is itself solved, per task, beside VP²'s simulator rate (results/robodesk_v2_goal_length.md): it does not
+# track that rate at any length or noise (the drawer's script never opens it, the flat block's mostly pushes it off,
+# against VP²'s 77 % and 13 %), so the goals do not decide VP²'s RoboDesk rates; the success classifier in the cost
+# does, and the choice of length and noise rests on VP²'s code alone.
+VP2_SCRIPTED_GOALS = {env_id: (30, 0.1) for env_id in ROBODESK_V2}
 PROTOCOL_PAUSE = 2  # zero actions before an episode's first planned one: the reset's and the first agent step's
 
 # Tasks whose scripts need longer than an episode to reach success (the slide's friction slows the hand to ~4 cm
@@ -132,6 +146,8 @@ def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_att
     state if the policy accepts the push; success-defined tasks take the first solved state, so the goal image
     always shows the task solved (a button can be pressed and spring back before the episode ends)."""
     unwrapped = env.unwrapped
+    if env_id in VP2_SCRIPTED_GOALS:
+        return vp2_scripted_instance(env, env_id, suite_seed, index, max_attempts)
     start_index, steps = PARTWAY_STARTS.get(env_id, (0, GOAL_SEARCH_STEPS.get(env_id, EPISODE_STEPS)))
     for attempt in range(max_attempts):
         seed = instance_seed(suite_seed, env_id, index, attempt)
@@ -156,6 +172,28 @@ def make_instance(env, policy, env_id: str, suite_seed: int, index: int, max_att
                 continue
             return TaskInstance(env_id, index, seed, initial, goal, goal_image, start_index)
     raise TaskSetError(f"{env_id} instance {index}: the scripted policy found no usable goal in {max_attempts} seeds")
+
+
+def vp2_scripted_instance(env, env_id: str, suite_seed: int, index: int, max_attempts: int) -> TaskInstance:
+    """Start at the reset; goal = the last state of VP²'s noisy script after VP2_SCRIPTED_GOALS steps. A seed whose
+    simulation goes unstable is redrawn."""
+    from data_gen.policies import NoiseConfig, make_policy
+
+    steps, noise = VP2_SCRIPTED_GOALS[env_id]
+    unwrapped = env.unwrapped
+    for attempt in range(max_attempts):
+        seed = instance_seed(suite_seed, env_id, index, attempt)
+        policy = make_policy("scripted", env_id, NoiseConfig(std=noise))
+        observation, _ = env.reset(seed=seed)
+        initial = unwrapped.get_state()
+        policy.reset(env, np.random.default_rng(seed), index)
+        try:
+            for _ in range(steps):
+                observation = unwrapped.step(policy.act(env, observation))[0]
+        except SimulationUnstableError:
+            continue
+        return TaskInstance(env_id, index, seed, initial, unwrapped.get_state(), unwrapped.render(), 0)
+    raise TaskSetError(f"{env_id} instance {index}: every one of {max_attempts} seeds went unstable")
 
 
 def reached_after_pause(env, initial: np.ndarray, goal: np.ndarray, remaining: list[np.ndarray]) -> bool:
@@ -245,7 +283,7 @@ def load_task_file(path: str) -> list[TaskInstance]:
             raise TaskSetError(f"{path}: task-set version {version}, this package reads "
                                f"{', '.join(map(str, READABLE_VERSIONS))}; rebuild it with data-gen tasks")
         env_id = str(f.attrs["env_id"])
-        if env_id not in sim_envs.ENV_IDS:
+        if env_id not in (*sim_envs.ENV_IDS, *sim_envs.CANDIDATE_ENV_IDS):
             family = env_id.rsplit("-v", 1)[0]
             current = [e for e in sim_envs.ENV_IDS if e.rsplit("-v", 1)[0] == family]
             raise TaskSetError(f"{path}: made for {env_id}, which is no longer registered"

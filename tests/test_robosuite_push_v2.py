@@ -127,12 +127,12 @@ def test_the_pusher_descends_at_its_steps_and_stops_at_the_workspace_bound():
 
 
 def test_the_task_set_starts_partway_along_the_push_and_old_files_still_load():
-    from data_gen.task_sets import PARTWAY_STARTS, TASK_SET_VERSION, load_task_file
+    from data_gen.task_sets import PARTWAY_STARTS, load_task_file
     from vp2_eval.suites import task_file
 
     instances = load_task_file(task_file("vp2/RobosuitePush-v2"))
     start, _ = PARTWAY_STARTS["vp2/RobosuitePush-v2"]
-    assert {i.start_index for i in instances} == {start} and {i.task_set_version for i in instances} == {TASK_SET_VERSION}
+    assert {i.start_index for i in instances} == {start} and {i.task_set_version for i in instances} == {5}
     env = sim_envs.make("vp2/RobosuitePush-v2").unwrapped
     env.reset(seed=instances[0].seed)
     env.set_state(instances[0].initial_state)

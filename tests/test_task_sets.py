@@ -124,3 +124,27 @@ def test_shipped_task_sets_still_match_their_envs(path):
         env.unwrapped.set_state(instance.goal_state)
         np.testing.assert_array_equal(env.render(), instance.goal_image)
     env.close()
+
+
+def test_robodesk_v2_instances_start_at_the_reset_with_the_last_state_of_vp2s_noisy_script_as_goal(tmp_path):
+    import sim_envs
+    from data_gen.policies import NoiseConfig, make_policy
+    from data_gen.task_sets import TASK_SET_VERSION, VP2_SCRIPTED_GOALS
+
+    env_id = "vp2/RoboDesk-PushBlue-v2"
+    assert data_gen_main(["tasks", "--suite", "robodesk-v2", "--env", env_id, "--instances", "1", "--no-progress",
+                          "--out", str(tmp_path)]) == 0
+    (instance,) = load_task_file(str(tmp_path / "RoboDesk-PushBlue-v2.hdf5"))
+    assert instance.task_set_version == TASK_SET_VERSION and instance.start_index == 0
+    env = sim_envs.make(env_id)
+    env.reset(seed=instance.seed)
+    np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)  # the reset itself
+    steps, noise = VP2_SCRIPTED_GOALS[env_id]
+    policy = make_policy("scripted", env_id, NoiseConfig(std=noise))
+    policy.reset(env, np.random.default_rng(instance.seed), 0)
+    observation = env.unwrapped._observation()
+    for _ in range(steps):
+        observation = env.unwrapped.step(policy.act(env, observation))[0]
+    np.testing.assert_array_equal(env.unwrapped.get_state(), instance.goal_state)  # the script's last state
+    np.testing.assert_array_equal(env.render(), instance.goal_image)
+    env.close()

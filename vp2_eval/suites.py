@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import os
 
-from data_gen.task_sets import LEGACY_ROBOSUITE, METAWORLD, ROBODESK, ROBOSUITE, task_file_name
+from data_gen.task_sets import LEGACY_ROBOSUITE, METAWORLD, ROBODESK, ROBODESK_V2, ROBOSUITE, task_file_name
 from vp2_eval.planners import MPPIConfig
 
 PAPER_ROBODESK = tuple(f"vp2/RoboDesk-{name}-v1" for name in (
@@ -18,11 +18,13 @@ SUITES: dict[str, tuple[str, ...]] = {
     "robosuite": ROBOSUITE,
     "robosuite-v1": LEGACY_ROBOSUITE,
     "robodesk": ROBODESK,
+    "robodesk-v2": ROBODESK_V2,  # the parity candidates: the package's physics, VP²'s instances (not yet in vp2)
     "metaworld": METAWORLD,
 }
-ALL_TASKS = tuple(dict.fromkeys(ROBOSUITE + LEGACY_ROBOSUITE + ROBODESK + METAWORLD))
+ALL_TASKS = tuple(dict.fromkeys(ROBOSUITE + LEGACY_ROBOSUITE + ROBODESK + ROBODESK_V2 + METAWORLD))
 # The tasks the protocol plans with 800 samples instead of 200.
-WIDE_SEARCH_TASKS = ("vp2/RoboDesk-OpenSlide-v1", "vp2/RoboDesk-OpenDrawer-v1")
+WIDE_SEARCH_TASKS = tuple(f"vp2/RoboDesk-{name}-{version}" for name in ("OpenSlide", "OpenDrawer")
+                          for version in ("v1", "v2"))
 DEFAULT_TASKS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tasks")
 
 
