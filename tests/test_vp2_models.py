@@ -101,3 +101,44 @@ def test_the_probe_leaves_a_sampling_models_plans_unchanged():
     first = fresh.predict(context, actions)
     np.testing.assert_array_equal(probed.predict(context, actions), first)
     assert not np.array_equal(fresh.predict(context, actions), first)  # its draws do move on from call to call
+
+
+def test_the_true_success_cost_scores_each_frame_by_the_simulators_own_success():
+    """The oracle's RoboDesk cost with a perfect classifier: pixel SSE plus ±logit(0.99) per frame, by the success
+    the simulator reports for that frame; a pressing sequence earns it where a lifting one does not."""
+    from data_gen.policies import NoiseConfig, make_policy
+    from vp2_eval.costs import TRUE_SUCCESS_LOGIT, TrueSuccessCost
+
+    env_id = "vp2/RoboDesk-PushBlue-v1"
+    env = sim_envs.make(env_id)
+    observation, _ = env.reset(seed=2215872331)  # its script presses the button by step 4
+    policy = make_policy("scripted", env_id, NoiseConfig())
+    policy.reset(env, np.random.default_rng(0), 0)
+    pressing = []
+    for _ in range(6):
+        action = np.asarray(policy.act(env, observation), np.float32)
+        pressing.append(action)
+        observation = env.step(action)[0]
+    env.reset(seed=2215872331)
+    state = env.unwrapped.get_state()
+    goal = env.render().astype(np.float32) / 255.0
+    lifting = np.tile(np.array([0.0, 0.0, 1.0, 0.0, -1.0], np.float32), (6, 1))
+    actions = np.stack([np.concatenate([np.zeros((1, 5), np.float32), pressing]),
+                        np.concatenate([np.zeros((1, 5), np.float32), lifting])])
+    oracle = SimulatorModel(env_id, workers=1)
+    cost = TrueSuccessCost(oracle)
+    oracle.sync(state)
+    frames = oracle.predict(None, actions)
+    solved = oracle.last_successes
+    assert solved[0].any() and not solved[1].any()
+    expected = 0.5 * pixel_sse(frames, goal) - 10.0 * TRUE_SUCCESS_LOGIT * (2 * solved.sum(1) - actions.shape[1])
+    np.testing.assert_allclose(cost(frames, goal), expected, rtol=1e-6)
+    oracle.close()
+    env.close()
+
+
+def test_the_true_success_cost_is_refused_for_a_model_without_simulator_state():
+    from vp2_eval.run_config import RunConfig, validate
+
+    with pytest.raises(ValueError, match="cost: true_success .* only --model simulator"):
+        validate(RunConfig(model="random", cost="true_success"))

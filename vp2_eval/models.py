@@ -79,6 +79,8 @@ class SimulatorModel:
     def __init__(self, env_id: str, workers: int = 2, env_kwargs: dict | None = None):
         self.env_id, self.workers = env_id, workers
         self._state: np.ndarray | None = None
+        self.judge_success = False  # predict also keeps each frame's success (last_successes), for TrueSuccessCost
+        self.last_successes: np.ndarray | None = None
         if workers > 1:
             self._pool = multiprocessing.get_context("spawn").Pool(workers, _worker_init,
                                                                    (env_id, os.getpid(), env_kwargs))
@@ -90,7 +92,8 @@ class SimulatorModel:
         self._state = np.asarray(state, dtype=np.float64).copy()
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        frames, _, _ = self.play(actions, judge=False)
+        frames, _, solved = self.play(actions, judge=self.judge_success)
+        self.last_successes = solved if self.judge_success else None
         return frames.astype(np.float32) / 255.0
 
     def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None, judge: bool = True):

@@ -10,7 +10,7 @@ from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, resolve_tasks
 BUILTIN_MODELS = ("simulator", "random")  # the rest come from packages, as entry points (vp2-eval models)
 PLANNERS = ("mppi", "cem")
 EARLIER_FIRST_NOISE_SCALE = 0.5  # MPPI's first noise step before 2026-12-15, (1-β)·σ (VP²'s sampler: 1)
-COSTS = ("protocol", "pixel_sse")
+COSTS = ("protocol", "pixel_sse", "true_success")
 ORDERS = ("instance", "task")
 PRECISIONS = ("auto", "fp32", "bf16")
 
@@ -42,7 +42,8 @@ class RunConfig:
         "help": f"MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; {EARLIER_FIRST_NOISE_SCALE} reproduces "
                 "(and resumes) results of this package before 2026-12-15"})
     cost: str = field(default="protocol", metadata={
-        "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier) or pixel_sse"})
+        "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier), pixel_sse, or true_success "
+                "(the oracle only: RoboDesk's classifier replaced by the simulator's own success of each frame)"})
     workers: int = field(default=2, metadata={
         "help": "simulator worker processes (oracle) or torch threads; with --backend ray and no --address, the CPUs "
                 "of the Ray instance started here"})
@@ -96,6 +97,9 @@ def validate(config: RunConfig) -> list[str]:
         raise ValueError(f"unknown planner {config.planner!r}; valid choices: {', '.join(PLANNERS)}")
     if config.cost not in COSTS:
         raise ValueError(f"unknown cost {config.cost!r}; valid choices: {', '.join(COSTS)}")
+    if config.cost == "true_success" and config.model != "simulator":
+        raise ValueError(f"cost: true_success reads each predicted frame's simulator state, so only --model "
+                         f"simulator plans with it; got --model {config.model}")
     if not config.seeds:
         raise ValueError("seeds: give at least one seed")
     if config.order not in ORDERS:

@@ -44,6 +44,11 @@ class TaskModel:
 
             self.model = SimulatorModel(task, workers=max(1, config.workers), env_kwargs=env_kwargs(config, task))
             self.sync = self.model.sync
+            if config.cost == "true_success" and "RoboDesk" in task:
+                from vp2_eval.costs import TRUE_SUCCESS_LOGIT, TrueSuccessCost
+
+                self.cost = TrueSuccessCost(self.model)
+                self.cost_name = f"pixel_sse+true_success:{TRUE_SUCCESS_LOGIT:.4f}"
         elif config.model != "random":
             from vp2_eval.api import CheckedModel
             from vp2_eval.models import VP2_PREFIX, VP2InterfaceModel, installed_models, load_user_model
