@@ -109,7 +109,7 @@ def test_shipped_task_sets_still_match_their_envs(path):
     import sim_envs
 
     from data_gen.policies import NoiseConfig, make_policy
-    from data_gen.task_sets import scripted_run
+    from data_gen.task_sets import VP2_SCRIPTED_GOALS, scripted_run
 
     instances = load_task_file(path)
     assert len(instances) in (30, 100)
@@ -123,6 +123,14 @@ def test_shipped_task_sets_still_match_their_envs(path):
         np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)
         env.unwrapped.set_state(instance.goal_state)
         np.testing.assert_array_equal(env.render(), instance.goal_image)
+    if instances[0].env_id in VP2_SCRIPTED_GOALS:  # the goal is the dynamics' own outcome: replay the first
+        steps, noise = VP2_SCRIPTED_GOALS[instances[0].env_id]
+        policy = make_policy("scripted", instances[0].env_id, NoiseConfig(std=noise))
+        observation, _ = env.reset(seed=instances[0].seed)
+        policy.reset(env, np.random.default_rng(instances[0].seed), 0)
+        for _ in range(steps):
+            observation = env.unwrapped.step(policy.act(env, observation))[0]
+        np.testing.assert_array_equal(env.unwrapped.get_state(), instances[0].goal_state)
     env.close()
 
 
