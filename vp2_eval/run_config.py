@@ -3,6 +3,7 @@ work: ``validate`` names the bad field and its valid choices, and returns the ta
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 from vp2_eval.suites import DEFAULT_TASKS_DIR, SUITES, resolve_tasks
@@ -120,4 +121,14 @@ def validate(config: RunConfig) -> list[str]:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")
     if config.workers < 1:
         raise ValueError(f"workers must be >= 1, got {config.workers}")
-    return resolve_tasks(config.suite)
+    tasks = resolve_tasks(config.suite)
+    if config.cost == "protocol" and config.model != "random":  # every classifier the run will need, before any work
+        from vp2_eval.classifier import classifier_path
+
+        missing = [t for t in tasks if "RoboDesk" in t and not os.path.exists(classifier_path(config.tasks_dir, t))]
+        if missing:
+            raise ValueError(f"cost: no success classifier for {', '.join(missing)} in "
+                             f"{os.path.join(config.tasks_dir, 'classifiers')} (the protocol's RoboDesk cost needs "
+                             "one per task); train it with: vp2-eval train-classifier --task <task> --data <data-gen "
+                             "RoboDesk dataset>, or plan with --cost true_success (the oracle) or --cost pixel_sse")
+    return tasks
