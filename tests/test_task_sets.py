@@ -82,7 +82,7 @@ def test_a_version_mismatch_is_refused_at_load_time(task_dir, tmp_path):
 
 def test_unknown_suite_is_one_clear_line(capsys, tmp_path):
     assert data_gen_main(["tasks", "--suite", "vp3", "--out", str(tmp_path)]) == 2
-    assert "valid choices: vp2, robosuite, robosuite-v1, robodesk, metaworld" in capsys.readouterr().err
+    assert "valid choices: vp2, robosuite, robosuite-v1, robodesk, robodesk-v2, metaworld" in capsys.readouterr().err
 
 
 def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path):
