@@ -123,7 +123,9 @@ def test_shipped_task_sets_still_match_their_envs(path):
         np.testing.assert_array_equal(env.unwrapped.get_state(), instance.initial_state)
         env.unwrapped.set_state(instance.goal_state)
         np.testing.assert_array_equal(env.render(), instance.goal_image)
-    if instances[0].env_id in VP2_SCRIPTED_GOALS:  # the goal is the dynamics' own outcome: replay the first
+    # RoboDesk v2's goals are the dynamics' own outcome: replay one (the tasks share the scene and controller; the
+    # flat block's push is the one most sensitive to a change)
+    if instances[0].env_id in VP2_SCRIPTED_GOALS and "FlatBlock" in instances[0].env_id:
         steps, noise = VP2_SCRIPTED_GOALS[instances[0].env_id]
         policy = make_policy("scripted", instances[0].env_id, NoiseConfig(std=noise))
         observation, _ = env.reset(seed=instances[0].seed)
