@@ -27,7 +27,7 @@ import numpy as np
 
 import sim_envs
 from data_gen.policies import NoiseConfig, make_policy
-from data_gen.task_sets import PARTWAY_STARTS, load_task_file, scripted_run
+from data_gen.task_sets import PARTWAY_STARTS, env_options, load_task_file, scripted_run
 from sim_envs.files import write_text_atomically
 from sim_envs.robosuite_scene import PUSH_CENTER_MULTI
 from vp2_eval.costs import pixel_sse
@@ -87,7 +87,7 @@ def main() -> None:
         if record["instance"] >= len(instances) or instances[record["instance"]].fingerprint() != record["instance_hash"]:
             parser.error(f"--tasks: instance {record['instance']} of {args.tasks} is not the one the records ran "
                          f"(task-set version {record['task_set_version']}); pass that task file")
-    env = sim_envs.make(ENV_ID).unwrapped
+    env = sim_envs.make(ENV_ID, **env_options(ENV_ID, instances[0].task_set_version)).unwrapped  # its goals' look
     policy = make_policy("scripted", ENV_ID, NoiseConfig())
     rows, scripts = [], {}
     for record in records:

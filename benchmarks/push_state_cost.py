@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 import sim_envs  # noqa: F401  (fixes the GL backend before mujoco loads)
-from data_gen.task_sets import load_task_file
+from data_gen.task_sets import env_options, load_task_file
 from sim_envs.files import write_text_atomically
 from vp2_eval.episode import run_episode
 from vp2_eval.models import SimulatorModel
@@ -49,8 +49,9 @@ class StateCostOracle:
 
 def replay_with_state_cost(record: dict, instances: list, workers: int) -> dict:
     instance = instances[int(record["instance"])]
-    env = sim_envs.make(ENV_ID).unwrapped
-    oracle = SimulatorModel(ENV_ID, workers=workers)
+    options = env_options(ENV_ID, instance.task_set_version)  # the env its goal images were rendered with
+    env = sim_envs.make(ENV_ID, **options).unwrapped
+    oracle = SimulatorModel(ENV_ID, workers=workers, env_kwargs=options)
     model = StateCostOracle(oracle, instance.goal_state)
     config = protocol_mppi(ENV_ID, env.action_space.shape[0])
     rng = episode_rng(ENV_ID, instance.index, int(record["seed"]))

@@ -23,11 +23,12 @@ import numpy as np
 from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
 
 TASK_SET_FORMAT = "adaworld-robot/task-set"
+# 7: RobosuitePush-v2 goal images with the fork's own object textures (the states are task set 5's);
 # 6: RoboDesk-*-v2 instances as VP² builds them (VP2_SCRIPTED_GOALS); 5: RobosuitePush-v2 instances whose goal the
 # script reaches after the protocol's pause; 4: RobosuitePush-v2, start indices; 3: RoboDesk-*-v1 (limit-aware IK),
 # scripted drawer goals
-TASK_SET_VERSION = 6
-READABLE_VERSIONS = (3, 4, 5, 6)  # earlier files' instances stay valid ones of their envs; records name the version
+TASK_SET_VERSION = 7
+READABLE_VERSIONS = (3, 4, 5, 6, 7)  # earlier files' instances stay valid ones of their envs; records name the version
 
 ROBOSUITE = ("vp2/RobosuitePush-v2",)
 LEGACY_ROBOSUITE = ("vp2/RobosuitePush-v1",)  # kept so its task file and old records still load
@@ -85,6 +86,16 @@ class TasksConfig:
     max_attempts: int = field(default=400, metadata={"help": "seeds tried per instance for a usable goal"})
     out: str = field(default="tasks", metadata={"help": "folder for one task file per env"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+
+def env_options(env_id: str, task_set_version: int) -> dict:
+    """What the env must be made with for a task file's goal images to be its own frames: RobosuitePush-v2 files
+    before version 7 were rendered with robosuite's stock object textures."""
+    if env_id == "vp2/RobosuitePush-v2" and task_set_version < 7:
+        from sim_envs.robosuite_push_v2 import RobosuitePushV2Config
+
+        return {"config": RobosuitePushV2Config(textures="stock")}
+    return {}
 
 
 def task_file_name(env_id: str) -> str:

@@ -21,7 +21,7 @@ from sim_envs.base import (
 )
 from sim_envs.render import RenderConfig, Renderer
 from sim_envs.robosuite_scene import (
-    PUSH_CENTER_MULTI, ROBOT_INIT_QPOS, TABLE_TOP_Z, VP2_CAMERA, RENDER_GROUP, build_push_center_scene,
+    PUSH_CENTER_MULTI, ROBOT_INIT_QPOS, TABLE_TOP_Z, TEXTURE_SETS, VP2_CAMERA, RENDER_GROUP, build_push_center_scene,
 )
 
 ENV_ID = "vp2/RobosuitePush-v2"
@@ -42,6 +42,7 @@ class RobosuitePushV2Config:
     gain_update_steps: int = 10  # physics steps between updates of Λ and the posture torque (robosuite: every step)
     arm_collisions: bool = False  # the arm links sweep above the objects; only hand, fingers, objects, table collide
     supersample: int = 2  # render at 2× and average 2×2 blocks: VP²'s frames are anti-aliased from 256×256
+    textures: str = "vp2"  # the objects' images: the fork's own (vp2) or robosuite's stock ones (stock: task set 5)
     render: RenderConfig = field(default_factory=lambda: RenderConfig(camera=VP2_CAMERA, visible_geom_groups=(RENDER_GROUP,)))
 
     def __post_init__(self):
@@ -52,6 +53,8 @@ class RobosuitePushV2Config:
         if self.gain_update_steps < 1 or round(steps) % self.gain_update_steps:
             raise ValueError(f"gain_update_steps must be >= 1 and divide the {round(steps)} physics steps of an "
                              f"action, got {self.gain_update_steps}")
+        if self.textures not in TEXTURE_SETS:
+            raise ValueError(f"textures: unknown {self.textures!r}; valid choices: {', '.join(TEXTURE_SETS)}")
         if self.supersample < 1:
             raise ValueError(f"supersample must be >= 1, got {self.supersample}")
 
@@ -64,7 +67,7 @@ class RobosuitePushV2Env(VP2Env):
     def __init__(self, config: RobosuitePushV2Config | None = None, render_mode: str | None = "rgb_array"):
         self.config = config or RobosuitePushV2Config()
         cfg = self.config
-        self.scene = build_push_center_scene(cfg.physics_timestep, cfg.arm_collisions)
+        self.scene = build_push_center_scene(cfg.physics_timestep, cfg.arm_collisions, cfg.textures)
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         super().__init__(action_dim=4, state_dim=3 + 7 * len(PUSH_CENTER_MULTI), render_mode=render_mode)
@@ -79,11 +82,15 @@ class RobosuitePushV2Env(VP2Env):
         self._mass = np.zeros((self.model.nv, self.model.nv))
         self._kd = 2.0 * cfg.damping_ratio * np.sqrt(cfg.kp)
         self._nullspace_kv = 2.0 * np.sqrt(cfg.nullspace_kp)  # robosuite's nullspace_torques
+        # the controller's gains live in the model; a reset restores the compiled ones, so that what the reset's
+        # forward pass leaves in the solver's warm start does not depend on the episode before
+        self._compiled_gains = (self.model.actuator_gear.copy(), self.model.actuator_biasprm.copy())
 
     # --- simulator readouts ---------------------------------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator) -> None:
         model, data, scene, cfg = self.model, self.data, self.scene, self.config
         mujoco.mj_resetData(model, data)
+        model.actuator_gear[:], model.actuator_biasprm[:] = self._compiled_gains
         data.qpos[scene.arm_qpos_addresses] = ROBOT_INIT_QPOS + rng.normal(0.0, cfg.joint_noise, size=7)
         data.qpos[[model.joint(f"gripper0_right_finger_joint{i}").qposadr[0] for i in (1, 2)]] = GRIPPER_INIT_QPOS
         for obj, (x, y, yaw), address in zip(PUSH_CENTER_MULTI, place_objects(rng), scene.object_qpos_addresses):

@@ -33,11 +33,20 @@ PUSH_OBJECTS = (
     ("cylinder", "cylinder", (0.06, 0.06), 0.06),
     ("ball", "ball", (0.07,), 0.07),
 )
-# 13 textures from robosuite's asset folder, one drawn per object per episode.
+# 13 textures from robosuite's asset folder, one drawn per object per episode (v1, and v2 with textures="stock").
 TEXTURES = (
     "red-wood", "blue-wood", "green-wood", "dark-wood", "light-wood", "brass-ambra", "ceramic", "clay",
     "gray-felt", "pink-plaster", "yellow-plaster", "steel-brushed", "wood-tiles",
 )
+# The fork's own 13 (its PUSHCENTER_TEXTURES, the "train" set its PushCenterMulti draws from, in that order):
+# s-tian/robosuite branch perceptual_metrics, MIT licence, area-downsampled to 256×256 and shipped in
+# sim_envs/assets/push_center_textures (the renders at 64×64 do not see the difference: benchmarks/push_textures.py).
+VP2_TEXTURES = (
+    "can", "tiles0", "tiles1", "tiles2", "tiles3", "tiles4", "xmas-ornament", "painted-plaster", "rocks", "chip",
+    "fabric", "fabric2", "candy",
+)
+VP2_TEXTURE_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "assets", "push_center_textures")
+TEXTURE_SETS = ("vp2", "stock")  # v2's object textures: the fork's, or robosuite's stock images (task set 5)
 
 
 @dataclass(frozen=True)
@@ -115,15 +124,25 @@ def _robosuite_task_xml() -> str:
     return ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=objects).get_xml()
 
 
-def _add_texture_materials(root: ET.Element) -> None:
-    """One material per object texture (robosuite's stock images), which resets assign to the objects."""
+def texture_files(texture_set: str = "stock", texture_dir: str | None = None) -> list[str]:
+    """The 13 object texture images of a set, in the order resets draw them; ``texture_dir`` replaces the folder."""
+    if texture_set not in TEXTURE_SETS:
+        raise ValueError(f"textures: unknown {texture_set!r}; valid choices: {', '.join(TEXTURE_SETS)}")
+    if texture_set == "vp2":
+        return [os.path.join(texture_dir or VP2_TEXTURE_DIR, f"{name}.png") for name in VP2_TEXTURES]
     import robosuite
 
-    texture_dir = os.path.join(os.path.dirname(robosuite.__file__), "models", "assets", "textures")
+    stock = texture_dir or os.path.join(os.path.dirname(robosuite.__file__), "models", "assets", "textures")
+    return [os.path.join(stock, f"{name}.png") for name in TEXTURES]
+
+
+def _add_texture_materials(root: ET.Element, texture_set: str = "stock", texture_dir: str | None = None) -> None:
+    """One material per object texture, which resets assign to the objects. Both sets have 13 images, so a state's
+    material ids mean the same slots under either."""
     asset = root.find("asset")
-    for name in TEXTURES:
-        ET.SubElement(asset, "texture", name=f"vp2_tex_{name}", type="cube", file=os.path.join(texture_dir, f"{name}.png"))
-        ET.SubElement(asset, "material", name=f"vp2_mat_{name}", texture=f"vp2_tex_{name}", texrepeat="1 1",
+    for slot, path in enumerate(texture_files(texture_set, texture_dir)):
+        ET.SubElement(asset, "texture", name=f"vp2_tex_{slot}", type="cube", file=path)
+        ET.SubElement(asset, "material", name=f"vp2_mat_{slot}", texture=f"vp2_tex_{slot}", texrepeat="1 1",
                       specular="0.4", shininess="0.1")
 
 
@@ -197,7 +216,7 @@ def build_push_scene(physics_timestep: float) -> PushScene:
         finger_actuators=np.array([model.actuator(f"gripper0_gripper_finger_joint{i}").id for i in (1, 2)]),
         object_qpos_addresses=np.array(objects),
         object_visual_geoms=np.array(visual_geoms),
-        texture_material_ids=np.array([model.material(f"vp2_mat_{name}").id for name in TEXTURES]),
+        texture_material_ids=np.array([model.material(f"vp2_mat_{slot}").id for slot in range(len(TEXTURES))]),
         mocap_id=int(model.body("eef_target").mocapid[0]),
         eef_body_id=model.body("gripper0_eef").id,
     )
@@ -247,9 +266,9 @@ def _push_center_task_xml() -> str:
     return ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=objects).get_xml()
 
 
-def _add_osc_elements(xml: str) -> str:
+def _add_osc_elements(xml: str, texture_set: str, texture_dir: str | None) -> str:
     root = ET.fromstring(xml)
-    _add_texture_materials(root)
+    _add_texture_materials(root, texture_set, texture_dir)
     for body in root.iter("body"):  # robosuite's OSC adds the gravity torques (qfrc_bias) to its output; set before
         if body.get("name", "").startswith(("robot0_", "gripper0_")):  # compiling, or MuJoCo skips gravcomp
             body.set("gravcomp", "1")
@@ -265,8 +284,9 @@ def _add_osc_elements(xml: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def build_push_center_scene(physics_timestep: float, arm_collisions: bool) -> PushCenterScene:
-    model = mujoco.MjModel.from_xml_string(_add_osc_elements(_push_center_task_xml()))
+def build_push_center_scene(physics_timestep: float, arm_collisions: bool, textures: str = "vp2",
+                            texture_dir: str | None = None) -> PushCenterScene:
+    model = mujoco.MjModel.from_xml_string(_add_osc_elements(_push_center_task_xml(), textures, texture_dir))
     model.opt.timestep = physics_timestep
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the actuators' damping, integrated implicitly
     model.opt.density = model.opt.viscosity = 0.0  # robosuite's air drag: half the step time, nothing measurable
@@ -287,7 +307,7 @@ def build_push_center_scene(physics_timestep: float, arm_collisions: bool) -> Pu
         finger_actuators=np.array([model.actuator(f"gripper0_right_gripper_finger_joint{i}").id for i in (1, 2)]),
         object_qpos_addresses=np.array([model.joint(f"{o.name}_joint0").qposadr[0] for o in PUSH_CENTER_MULTI]),
         object_visual_geoms=np.array([model.geom(f"{o.name}_g0_vis").id for o in PUSH_CENTER_MULTI]),
-        texture_material_ids=np.array([model.material(f"vp2_mat_{name}").id for name in TEXTURES]),
+        texture_material_ids=np.array([model.material(f"vp2_mat_{slot}").id for slot in range(len(TEXTURES))]),
         osc_actuators=np.array([model.actuator(name).id for name in OSC_ACTUATORS]),
         goal_mocap_id=int(model.body(OSC_GOAL_BODY).mocapid[0]),
         grip_site_id=model.site(GRIP_SITE).id,

@@ -49,9 +49,14 @@ def test_observation_is_a_64x64_frame_that_is_not_blank(env_id):
 
 @pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
 def test_same_seed_gives_the_same_trajectory(env_id):
+    """Whatever the env played before: the second run follows another episode (collection resets one env many
+    times, so nothing of an episode may leak into the next reset)."""
     env = _env(env_id)
     runs = []
-    for _ in range(2):
+    for before in (0, 5):
+        env.reset(seed=11)
+        for action in _actions(env, seed=4, steps=before):
+            env.step(action)
         observation, _ = env.reset(seed=7)
         frames, states = [observation["image"]], [observation["state"]]
         for t, action in enumerate(_actions(env, seed=3)):

@@ -1,5 +1,7 @@
 """The benchmark's push, vp2/RobosuitePush-v2: exact state round trips, success from simulator state, VP²'s camera
 with an anti-aliased frame, the protocol's pusher, and (slow) parity with the robosuite reference."""
+import os
+
 import numpy as np
 import pytest
 
@@ -43,6 +45,19 @@ def test_a_saved_state_replays_the_same_steps_and_frames_bit_for_bit(env):
     for (state_a, frame_a), (state_b, frame_b) in zip(first, second):
         np.testing.assert_array_equal(state_a, state_b)
         np.testing.assert_array_equal(frame_a, frame_b)
+
+
+@pytest.mark.physics_only
+def test_a_reset_after_an_episode_is_a_fresh_envs_reset_bit_for_bit(env):
+    """The controller's gains live in the model: a reset must not carry the last episode's into the solver's warm
+    start (collection, task sets and resumed jobs reset one env many times)."""
+    env.reset(seed=3)
+    _push_actions(env, 3, seed=0)
+    env.reset(seed=5)
+    fresh = RobosuitePushV2Env()
+    fresh.reset(seed=5)
+    np.testing.assert_array_equal(env.get_state(), fresh.get_state())
+    fresh.close()
 
 
 def test_an_action_moves_the_hand_towards_five_centimetres_per_unit(env):
@@ -90,6 +105,23 @@ def test_the_frame_is_vp2s_camera_anti_aliased_like_a_256_render_area_downsample
     aliased.close()
 
 
+def test_the_objects_wear_the_forks_own_textures_and_robosuites_stock_ones_are_an_option(env):
+    """VP²'s PushCenterMulti draws each object's image from the fork's 13 (shipped with the package); robosuite's
+    stock 13 (task set 5) fill the same slots, so the state, texture draws included, is the same under both."""
+    from sim_envs.robosuite_scene import texture_files
+
+    assert all(os.path.exists(path) for path in texture_files("vp2"))
+    stock = RobosuitePushV2Env(RobosuitePushV2Config(textures="stock"))
+    env.reset(seed=5)
+    stock.reset(seed=5)
+    np.testing.assert_array_equal(env.get_state(), stock.get_state())
+    changed = np.abs(env.render().astype(int) - stock.render().astype(int)).sum(axis=2) > 30
+    assert 50 < changed.sum() < 0.5 * changed.size  # the objects' pixels, not the table's or the arm's
+    stock.close()
+    with pytest.raises(ValueError, match="textures: unknown 'fork'; valid choices: vp2, stock"):
+        RobosuitePushV2Config(textures="fork")
+
+
 def test_the_hand_sits_near_the_top_of_the_frame_and_the_objects_below_it(env):
     env.reset(seed=4)
     before = env.render().astype(int)
@@ -132,7 +164,7 @@ def test_the_task_set_starts_partway_along_the_push_and_old_files_still_load():
 
     instances = load_task_file(task_file("vp2/RobosuitePush-v2"))
     start, _ = PARTWAY_STARTS["vp2/RobosuitePush-v2"]
-    assert {i.start_index for i in instances} == {start} and {i.task_set_version for i in instances} == {5}
+    assert {i.start_index for i in instances} == {start} and {i.task_set_version for i in instances} == {7}
     env = sim_envs.make("vp2/RobosuitePush-v2").unwrapped
     env.reset(seed=instances[0].seed)
     env.set_state(instances[0].initial_state)

@@ -249,3 +249,31 @@ def test_records_name_their_robodesk_scoring_and_only_the_block_tasks_hash_it(tm
     assert runs["vp2", PUSH_RED] == runs["strict", PUSH_RED]
     with pytest.raises(ValueError, match="robodesk-scoring: unknown 'loose'; valid choices: vp2, strict"):
         _run_random(tmp_path / "bad.jsonl", robodesk_scoring="loose")
+
+
+def test_each_plan_gets_the_current_state_and_the_one_its_last_action_started_from():
+    """What VP²'s simulator model replays from: at every plan, the previous state stepped with the last action played
+    is the current state (the first plan's last action is the episode's opening zero action)."""
+    from data_gen.task_sets import load_task_file
+    from vp2_eval.episode import run_episode
+    from vp2_eval.suites import task_file
+
+    task = "vp2/RobosuitePush-v1"
+    instance = load_task_file(task_file(task))[0]
+    env, replayer = sim_envs.make(task).unwrapped, sim_envs.make(task).unwrapped
+    replayer.reset(seed=0)
+    synced, rng = [], np.random.default_rng(0)
+
+    def plan(context, previous, past_action):
+        synced[-1] += (np.asarray(past_action, np.float32),)
+        return rng.uniform(-1, 1, (10, 4)), {}
+
+    result = run_episode(env, instance, plan, rng, sync=lambda now, before: synced.append((now, before)))
+    assert len(synced) == 14 and not synced[0][2].any()
+    for now, before, last_action in synced:
+        replayer.set_state(before)
+        replayer.step(last_action)
+        np.testing.assert_array_equal(replayer.get_state(), now)
+    assert result.steps_played == 15
+    env.close()
+    replayer.close()

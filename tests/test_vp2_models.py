@@ -32,6 +32,39 @@ def test_the_oracle_predicts_what_the_env_does():
     env.close()
 
 
+def test_the_replaying_oracle_starts_one_step_back_after_a_zero_action_as_vp2s_simulator_model():
+    """VP²'s simulator model restores the state before the last action, plays a zero action, the last action again,
+    then the plan; "current" plays from the present. Both frame sequences are the env's own."""
+    env = sim_envs.make("vp2/RobosuitePush-v1").unwrapped
+    env.reset(seed=3)
+    before = env.get_state()
+    last_action = np.array([0.8, -0.5, 0.0, 0.0])
+    env.step(last_action.astype(np.float32))
+    now = env.get_state()
+    actions = np.random.default_rng(1).uniform(-1, 1, size=(2, 3, 4))
+    actions[:, 0] = last_action
+    replaying = SimulatorModel("vp2/RobosuitePush-v1", workers=1, start="replay")
+    replaying.sync(now, before)
+    replayed = (replaying.predict(np.zeros((2, 2, 64, 64, 3)), actions) * 255).round().astype(np.uint8)
+    current = SimulatorModel("vp2/RobosuitePush-v1", workers=1, start="current")
+    current.sync(now, before)
+    exact = (current.predict(np.zeros((2, 2, 64, 64, 3)), actions) * 255).round().astype(np.uint8)
+    for s in range(2):
+        env.set_state(before)
+        env.step(np.zeros(4, np.float32))
+        expected = [env.step(a.astype(np.float32))[0]["image"] for a in actions[s]]
+        np.testing.assert_array_equal(replayed[s], np.stack(expected))
+        env.set_state(now)
+        expected = [env.render()] + [env.step(a.astype(np.float32))[0]["image"] for a in actions[s, 1:]]
+        np.testing.assert_array_equal(exact[s], np.stack(expected))
+    assert not np.array_equal(replayed, exact)  # the pause moves the arm's start: the two are different predictions
+    with pytest.raises(ValueError, match="oracle-start: unknown 'past'; valid choices: replay, current"):
+        SimulatorModel("vp2/RobosuitePush-v1", workers=1, start="past")
+    replaying.close()
+    current.close()
+    env.close()
+
+
 def test_pixel_sse_sums_every_frame_and_checks_the_goal_size():
     predicted = np.zeros((2, 3, 64, 64, 3))
     predicted[1, 2, 0, 0, 0] = 0.5

@@ -60,7 +60,8 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
                 sync: Callable[[np.ndarray], None] | None = None, stop_at_success: bool = False,
                 context_frames: int = CONTEXT_FRAMES) -> EpisodeResult:
     """``env`` is the unwrapped env of the instance's task. ``plan`` None acts uniformly at random (the floor).
-    ``sync`` receives the simulator state before each plan (the oracle plays its samples from it).
+    ``sync`` receives the simulator state before each plan and the state the last action started from (the oracle
+    plays its samples from them).
     ``stop_at_success`` ends the episode at its first solved state: success counts at any step, so the success
     is the same as the full episode's, and the steps after it (the oracle's most expensive part) are saved; the
     final score is then the score at that state. ``context_frames``: how many of the last frames each plan sees
@@ -80,6 +81,7 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
     best = score
     result = EpisodeResult(success, score, best, actions=reset_action)
     previous_plan, action = None, zero.astype(np.float64)
+    state_before_action = env.get_state() if sync is not None else None  # the state the last action started from
     for step in range(EPISODE_STEPS):
         if result.success and stop_at_success:
             break
@@ -88,7 +90,7 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
                 action = rng.uniform(-1.0, 1.0, size=zero.shape)
             else:
                 if sync is not None:
-                    sync(env.get_state())
+                    sync(env.get_state(), state_before_action)
                 recent = frames[-context_frames:]
                 recent = [recent[0]] * (context_frames - len(recent)) + recent
                 context = np.stack(recent).astype(np.float32) / 255.0
@@ -98,6 +100,8 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
                 action = previous_plan[0]
                 if info.get("best_prediction") is not None:
                     result.predicted.append(np.asarray(info["best_prediction"]))
+        if sync is not None:
+            state_before_action = env.get_state()
         try:
             frames.append(env.step(np.asarray(action, np.float32))[0]["image"])
             result.actions.append(np.asarray(action, np.float64).copy())

@@ -2,7 +2,8 @@
 
 context (B, T, 64, 64, 3) in [0, 1]; actions (B, N, A) with actions[:, 0] the action already taken between the last
 two context frames; returns (B, N, 64, 64, 3) in [0, 1], frame i the one after action i (frame 0 is the current
-frame). A model that needs the simulator's state (the oracle) also has ``sync(state)``, called before each plan.
+frame). A model that needs the simulator's state (the oracle) also has ``sync(state, previous_state)``, called
+before each plan with the current state and the one before the last action.
 """
 from __future__ import annotations
 
@@ -72,13 +73,24 @@ def _play_in_worker(state: np.ndarray, actions: np.ndarray, goal_state: np.ndarr
     return play_sequences(_WORKER_ENV, state, actions, goal_state, judge)
 
 
-class SimulatorModel:
-    """The ground-truth oracle: every sampled sequence is played in the simulator from the episode's current state,
-    the batch split across spawned worker processes (a process that rendered must not fork)."""
+SIMULATOR_STARTS = ("replay", "current")  # where the oracle's samples start; the first is VP²'s
 
-    def __init__(self, env_id: str, workers: int = 2, env_kwargs: dict | None = None):
-        self.env_id, self.workers = env_id, workers
+
+class SimulatorModel:
+    """The ground-truth oracle: every sampled sequence is played in the simulator, the batch split across spawned
+    worker processes (a process that rendered must not fork).
+
+    ``start`` "replay" plays as VP²'s simulator model does (s-tian/vp2 ``models/simulator_model.py``): each sample
+    starts one step back, at the state before the last action, plays one zero action, replays the last action, then
+    the plan, so its frame 0 is a paused copy of the present. "current" plays from the exact current state. Without
+    a previous state (``sync(state)`` alone) both play from the current state."""
+
+    def __init__(self, env_id: str, workers: int = 2, env_kwargs: dict | None = None, start: str = "replay"):
+        if start not in SIMULATOR_STARTS:
+            raise ValueError(f"oracle-start: unknown {start!r}; valid choices: {', '.join(SIMULATOR_STARTS)}")
+        self.env_id, self.workers, self.start = env_id, workers, start
         self._state: np.ndarray | None = None
+        self._previous_state: np.ndarray | None = None
         self.judge_success = False  # predict also keeps each frame's success (last_successes), for TrueSuccessCost
         self.last_successes: np.ndarray | None = None
         if workers > 1:
@@ -88,22 +100,33 @@ class SimulatorModel:
             _worker_init(env_id, None, env_kwargs)
             self._pool = None
 
-    def sync(self, state: np.ndarray) -> None:
+    def sync(self, state: np.ndarray, previous_state: np.ndarray | None = None) -> None:
         self._state = np.asarray(state, dtype=np.float64).copy()
+        self._previous_state = None if previous_state is None else np.asarray(previous_state, np.float64).copy()
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        frames, _, solved = self.play(actions, judge=self.judge_success)
+        if self.start == "replay" and self._previous_state is not None:
+            # slot 0 unused (the start's frame), slot 1 the zero action, slot 2 the last action again, then the plan
+            lead = np.zeros((len(actions), 2, actions.shape[2]), actions.dtype)
+            frames, _, solved = self.play(np.concatenate([lead, actions], axis=1), judge=self.judge_success,
+                                          state=self._previous_state)
+            frames, solved = frames[:, 2:], solved[:, 2:]
+        else:
+            frames, _, solved = self.play(actions, judge=self.judge_success)
         self.last_successes = solved if self.judge_success else None
         return frames.astype(np.float32) / 255.0
 
-    def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None, judge: bool = True):
-        """Every sequence played from the synced state: frames (S, N, H, W, 3) uint8, scores and successes (S, N)."""
+    def play(self, actions: np.ndarray, goal_state: np.ndarray | None = None, judge: bool = True,
+             state: np.ndarray | None = None):
+        """Every sequence played from ``state`` (default: the synced state): frames (S, N, H, W, 3) uint8, scores and
+        successes (S, N)."""
         if self._state is None:
             raise RuntimeError("SimulatorModel.predict before sync(state): the oracle plays from the env's state")
+        state = self._state if state is None else state
         if self._pool is None:
-            return _play_in_worker(self._state, actions, goal_state, judge)
+            return _play_in_worker(state, actions, goal_state, judge)
         chunks = np.array_split(actions, self.workers)
-        parts = self._pool.starmap(_play_in_worker, [(self._state, c, goal_state, judge) for c in chunks])
+        parts = self._pool.starmap(_play_in_worker, [(state, c, goal_state, judge) for c in chunks])
         return tuple(np.concatenate(arrays) for arrays in zip(*parts))
 
     def close(self) -> None:

@@ -65,6 +65,9 @@ class RunConfig:
     robodesk_scoring: str = field(default="vp2", metadata={
         "help": "RoboDesk block-off-table success: vp2 (as VP²'s code scores it: the block below 0.6 m) or strict "
                 "(also the other two blocks within 1 cm of where they were at reset, as VP²'s text says)"})
+    oracle_start: str = field(default="replay", metadata={
+        "help": "where the simulator oracle's samples start: replay (as VP²'s simulator model: one step back, a zero "
+                "action, the last action again, then the plan) or current (the exact current state)"})
     stop_at_success: bool = field(default=False, metadata={
         "help": "end each episode at its first solved state: the same success (it counts at any step), less time; "
                 "the final score is then that state's"})
@@ -75,9 +78,18 @@ class RunConfig:
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
 
-def env_kwargs(config: RunConfig, task: str) -> dict:
-    """What the task's env is made with: a RoboDesk env takes the run's scoring."""
-    return {"scoring": config.robodesk_scoring} if "RoboDesk" in task else {}
+def env_kwargs(config: RunConfig, task: str, task_set_version: int | None = None) -> dict:
+    """What the task's env is made with: a RoboDesk env takes the run's scoring; an older task file may need the env
+    it was rendered with (data_gen.task_sets.env_options)."""
+    from data_gen.task_sets import TASK_SET_VERSION, env_options
+
+    kwargs = {"scoring": config.robodesk_scoring} if "RoboDesk" in task else {}
+    return {**kwargs, **env_options(task, task_set_version or TASK_SET_VERSION)}
+
+
+def oracle_start_of(config: RunConfig) -> str:
+    """The start a record names: the oracle's (replay or current); "" for every other model."""
+    return config.oracle_start if config.model == "simulator" else ""
 
 
 def scoring_of(config: RunConfig, task: str) -> str:
@@ -116,6 +128,10 @@ def validate(config: RunConfig) -> list[str]:
 
     if config.robodesk_scoring not in SCORINGS:
         raise ValueError(f"robodesk-scoring: unknown {config.robodesk_scoring!r}; valid choices: {', '.join(SCORINGS)}")
+    from vp2_eval.models import SIMULATOR_STARTS
+
+    if config.oracle_start not in SIMULATOR_STARTS:
+        raise ValueError(f"oracle-start: unknown {config.oracle_start!r}; valid choices: {', '.join(SIMULATOR_STARTS)}")
     for name in ("samples", "first_instances", "sampling_steps"):
         if getattr(config, name) < 0:
             raise ValueError(f"{name} must be >= 0, got {getattr(config, name)}")

@@ -13,7 +13,7 @@ from vp2_eval.api import CONTEXT_FRAMES
 from vp2_eval.results import (PROTOCOL_VERSION, ResultsError, append_record, cpu_model, episode_key,
                               read_records, repair_tail, stable_hash,
                               writer_lock)
-from vp2_eval.run_config import RunConfig, env_kwargs, scoring_of, validate
+from vp2_eval.run_config import RunConfig, env_kwargs, oracle_start_of, scoring_of, validate
 from vp2_eval.suites import task_file
 from vp2_eval.task_model import TaskModel, episode_rng
 
@@ -25,14 +25,15 @@ class TaskContexts:
         self.config, self.existing = config, existing or []  # records already in the results file, checked
         self.task, self.env, self.model = None, None, None  # against each task's config hash before it runs
 
-    def get(self, task: str):
-        if task != self.task:
+    def get(self, task: str, task_set_version: int | None = None):
+        if (task, task_set_version) != self.task:
             import sim_envs
 
             self.close()
-            self.env = sim_envs.make(task, **env_kwargs(self.config, task)).unwrapped
-            self.model = TaskModel(self.config, task, self.env.action_space.shape[0])
-            self.task = task
+            kwargs = env_kwargs(self.config, task, task_set_version)
+            self.env = sim_envs.make(task, **kwargs).unwrapped
+            self.model = TaskModel(self.config, task, self.env.action_space.shape[0], kwargs)
+            self.task = (task, task_set_version)
             check_same_config(self.existing, task, self.model.config_hash, self.config.out)
         return self.env, self.model
 
@@ -50,7 +51,7 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
     from vp2_eval.episode import EPISODE_STEPS, run_episode
 
     task, instance, seed = item
-    env, task_model = contexts.get(task)
+    env, task_model = contexts.get(task, instance.task_set_version)
     config = contexts.config
     rng = episode_rng(task, instance.index, seed)
     start = time.perf_counter()
@@ -79,6 +80,7 @@ def run_one_episode(contexts: TaskContexts, item) -> tuple[dict, object]:
         "first_noise_scale": config.first_noise_scale if task_model.model and config.planner == "mppi" else 0.0,
         "cost": task_model.cost_name if task_model.model else "none",
         "scoring": scoring_of(config, task),  # how success was judged (RoboDesk: vp2 or strict)
+        "oracle_start": oracle_start_of(config),  # the oracle's: replay (VP²'s) or current; "" for other models
         "task_set_version": instance.task_set_version, "instance_seed": instance.seed,
         "instance_hash": instance.fingerprint(), "package_version": version("adaworld-robot"),
         # what was played (as the env got it, float32), the reset's zero action first: replaying it repeats the

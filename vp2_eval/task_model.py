@@ -15,9 +15,10 @@ from vp2_eval.suites import protocol_mppi
 
 
 class TaskModel:
-    """The model, planner and cost of one task, and the hash of everything that shapes its episodes."""
+    """The model, planner and cost of one task, and the hash of everything that shapes its episodes. The oracle's
+    envs are made with ``task_env_kwargs`` (default: the run's env_kwargs for the current task set)."""
 
-    def __init__(self, config: RunConfig, task: str, action_dim: int):
+    def __init__(self, config: RunConfig, task: str, action_dim: int, task_env_kwargs: dict | None = None):
         from vp2_eval.costs import pixel_sse
         from vp2_eval.memory import keep_freed_memory
         from vp2_eval.planners import CEMConfig
@@ -42,7 +43,9 @@ class TaskModel:
         if config.model == "simulator":
             from vp2_eval.models import SimulatorModel
 
-            self.model = SimulatorModel(task, workers=max(1, config.workers), env_kwargs=env_kwargs(config, task))
+            kwargs = env_kwargs(config, task) if task_env_kwargs is None else task_env_kwargs
+            self.model = SimulatorModel(task, workers=max(1, config.workers), env_kwargs=kwargs,
+                                        start=config.oracle_start)
             self.sync = self.model.sync
             if config.cost == "true_success" and "RoboDesk" in task:
                 from vp2_eval.costs import TRUE_SUCCESS_LOGIT, TrueSuccessCost
@@ -83,6 +86,9 @@ class TaskModel:
         if task.startswith("vp2/RoboDesk-") and "BlockOffTable" in task and config.robodesk_scoring == "vp2":
             # the only tasks the scoring changes; earlier records were scored strictly and hash as strict runs do
             hashed["scoring"] = "vp2"
+        if config.model == "simulator" and config.oracle_start == "replay":
+            # earlier oracle records played from the current state and hash as "current" runs do
+            hashed["oracle_start"] = "replay"
         if config.model_config:  # a VP² model's constructor arguments shape its episodes too
             hashed["model_config"] = file_hash(config.model_config)
         self.config_hash = stable_hash(hashed)
