@@ -78,14 +78,15 @@ def test_a_resumed_run_refuses_records_of_another_configuration(tmp_path):
 
 def test_the_earlier_samplers_runs_resume_only_under_its_first_noise_scale(tmp_path):
     """Files written before `first_noise_scale` existed (the first noise step at (1-β)·σ) take more episodes under
-    --first-noise-scale 0.5, hashed as they were; VP²'s sampler (the default) writes to another file."""
+    --first-noise-scale 0.5 (an oracle's also under --oracle-start current, as it played then), hashed as they were;
+    VP²'s sampler (the default) writes to another file."""
     from dataclasses import asdict, replace
 
     from vp2_eval.planners import MPPIConfig
     from vp2_eval.results import stable_hash
     from vp2_eval.task_model import TaskModel
 
-    config = RunConfig(model="simulator", suite=(PUSH_RED,), workers=1, first_noise_scale=0.5)
+    config = RunConfig(model="simulator", suite=(PUSH_RED,), workers=1, first_noise_scale=0.5, oracle_start="current")
     earlier, default = TaskModel(config, PUSH_RED, 5), TaskModel(replace(config, first_noise_scale=1.0), PUSH_RED, 5)
     try:
         before_the_field = {k: v for k, v in asdict(earlier.planner_config).items() if k != "first_noise_scale"}
@@ -102,7 +103,7 @@ def test_the_earlier_samplers_runs_resume_only_under_its_first_noise_scale(tmp_p
 def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "killed.jsonl"
     command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",
-               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "2", "--seeds", "1", "2",
+               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "1", "--seeds", "1", "2", "3",
                "--no-progress", "--out", str(out)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
@@ -111,7 +112,7 @@ def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothi
     process.send_signal(signal.SIGKILL)
     process.wait()
     finished = len(read_records(str(out)))
-    assert 1 <= finished < 4
+    assert 1 <= finished < 3
     subprocess.run(command, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     resumed = read_records(str(out))
     reference = tmp_path / "reference.jsonl"
@@ -162,6 +163,7 @@ def test_the_example_user_model_plugs_in(tmp_path, monkeypatch):
     ({"instances": (99,)}, r"instances \[99\] do not exist"),
     ({"precision": "fp16"}, "precision: unknown 'fp16'; valid choices: auto, fp32, bf16"),
     ({"order": "seed"}, "order: unknown 'seed'; valid choices: instance, task"),
+    ({"oracle_start": "now"}, "oracle-start: unknown 'now'; valid choices: replay, current"),
 ])
 def test_bad_input_is_one_clear_error(tmp_path, overrides, message):
     config = dict(model="random", suite=(PUSH_RED,), seeds=(1,), out=str(tmp_path / "r.jsonl"), progress=False,

@@ -41,7 +41,7 @@ class RunConfig:
                                                      "for open_slide and open_drawer)"})
     first_noise_scale: float = field(default=1.0, metadata={
         "help": f"MPPI's first noise step n_0 = this·ε·σ: 1 as VP²'s sampler; {EARLIER_FIRST_NOISE_SCALE} reproduces "
-                "(and resumes) results of this package before 2026-12-15"})
+                "(and resumes: an oracle's with --oracle-start current) results of this package before 2026-12-15"})
     cost: str = field(default="protocol", metadata={
         "help": "protocol (pixel SSE; RoboDesk adds its task's success classifier), pixel_sse, or true_success "
                 "(the oracle only: RoboDesk's classifier replaced by the simulator's own success of each frame)"})
