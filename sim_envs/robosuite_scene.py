@@ -124,23 +124,23 @@ def _robosuite_task_xml() -> str:
     return ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=objects).get_xml()
 
 
-def texture_files(texture_set: str = "stock", texture_dir: str | None = None) -> list[str]:
-    """The 13 object texture images of a set, in the order resets draw them; ``texture_dir`` replaces the folder."""
+def texture_files(texture_set: str = "stock") -> list[str]:
+    """The 13 object texture images of a set, in the order resets draw them."""
     if texture_set not in TEXTURE_SETS:
         raise ValueError(f"textures: unknown {texture_set!r}; valid choices: {', '.join(TEXTURE_SETS)}")
     if texture_set == "vp2":
-        return [os.path.join(texture_dir or VP2_TEXTURE_DIR, f"{name}.png") for name in VP2_TEXTURES]
+        return [os.path.join(VP2_TEXTURE_DIR, f"{name}.png") for name in VP2_TEXTURES]
     import robosuite
 
-    stock = texture_dir or os.path.join(os.path.dirname(robosuite.__file__), "models", "assets", "textures")
+    stock = os.path.join(os.path.dirname(robosuite.__file__), "models", "assets", "textures")
     return [os.path.join(stock, f"{name}.png") for name in TEXTURES]
 
 
-def _add_texture_materials(root: ET.Element, texture_set: str = "stock", texture_dir: str | None = None) -> None:
+def _add_texture_materials(root: ET.Element, texture_set: str = "stock") -> None:
     """One material per object texture, which resets assign to the objects. Both sets have 13 images, so a state's
     material ids mean the same slots under either."""
     asset = root.find("asset")
-    for slot, path in enumerate(texture_files(texture_set, texture_dir)):
+    for slot, path in enumerate(texture_files(texture_set)):
         ET.SubElement(asset, "texture", name=f"vp2_tex_{slot}", type="cube", file=path)
         ET.SubElement(asset, "material", name=f"vp2_mat_{slot}", texture=f"vp2_tex_{slot}", texrepeat="1 1",
                       specular="0.4", shininess="0.1")
@@ -266,9 +266,9 @@ def _push_center_task_xml() -> str:
     return ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot], mujoco_objects=objects).get_xml()
 
 
-def _add_osc_elements(xml: str, texture_set: str, texture_dir: str | None) -> str:
+def _add_osc_elements(xml: str, texture_set: str) -> str:
     root = ET.fromstring(xml)
-    _add_texture_materials(root, texture_set, texture_dir)
+    _add_texture_materials(root, texture_set)
     for body in root.iter("body"):  # robosuite's OSC adds the gravity torques (qfrc_bias) to its output; set before
         if body.get("name", "").startswith(("robot0_", "gripper0_")):  # compiling, or MuJoCo skips gravcomp
             body.set("gravcomp", "1")
@@ -284,9 +284,8 @@ def _add_osc_elements(xml: str, texture_set: str, texture_dir: str | None) -> st
     return ET.tostring(root, encoding="unicode")
 
 
-def build_push_center_scene(physics_timestep: float, arm_collisions: bool, textures: str = "vp2",
-                            texture_dir: str | None = None) -> PushCenterScene:
-    model = mujoco.MjModel.from_xml_string(_add_osc_elements(_push_center_task_xml(), textures, texture_dir))
+def build_push_center_scene(physics_timestep: float, arm_collisions: bool, textures: str = "vp2") -> PushCenterScene:
+    model = mujoco.MjModel.from_xml_string(_add_osc_elements(_push_center_task_xml(), textures))
     model.opt.timestep = physics_timestep
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the actuators' damping, integrated implicitly
     model.opt.density = model.opt.viscosity = 0.0  # robosuite's air drag: half the step time, nothing measurable

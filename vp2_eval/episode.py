@@ -81,7 +81,7 @@ def run_episode(env, instance: TaskInstance, plan: Planner | None, rng: np.rando
     best = score
     result = EpisodeResult(success, score, best, actions=reset_action)
     previous_plan, action = None, zero.astype(np.float64)
-    state_before_action = env.get_state() if sync is not None else None  # the state the last action started from
+    state_before_action = None  # the state the last action started from (for sync)
     for step in range(EPISODE_STEPS):
         if result.success and stop_at_success:
             break

@@ -73,6 +73,14 @@ def _play_in_worker(state: np.ndarray, actions: np.ndarray, goal_state: np.ndarr
     return play_sequences(_WORKER_ENV, state, actions, goal_state, judge)
 
 
+def _advance_in_worker(state: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """The state ``actions`` lead to from ``state``."""
+    _WORKER_ENV.set_state(state)
+    for action in actions:
+        _WORKER_ENV.step(np.asarray(action, np.float32))
+    return _WORKER_ENV.get_state()
+
+
 SIMULATOR_STARTS = ("replay", "current")  # where the oracle's samples start; the first is VP²'s
 
 
@@ -105,14 +113,13 @@ class SimulatorModel:
         self._previous_state = None if previous_state is None else np.asarray(previous_state, np.float64).copy()
 
     def predict(self, context_frames: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        start = None
         if self.start == "replay" and self._previous_state is not None:
-            # slot 0 unused (the start's frame), slot 1 the zero action, slot 2 the last action again, then the plan
-            lead = np.zeros((len(actions), 2, actions.shape[2]), actions.dtype)
-            frames, _, solved = self.play(np.concatenate([lead, actions], axis=1), judge=self.judge_success,
-                                          state=self._previous_state)
-            frames, solved = frames[:, 2:], solved[:, 2:]
-        else:
-            frames, _, solved = self.play(actions, judge=self.judge_success)
+            # the zero action and the last action again are the same for every sample: played once, in one worker
+            lead = np.stack([np.zeros(actions.shape[2]), actions[0, 0]])
+            start = (_advance_in_worker(self._previous_state, lead) if self._pool is None
+                     else self._pool.apply(_advance_in_worker, (self._previous_state, lead)))
+        frames, _, solved = self.play(actions, judge=self.judge_success, state=start)
         self.last_successes = solved if self.judge_success else None
         return frames.astype(np.float32) / 255.0
 
