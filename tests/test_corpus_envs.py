@@ -8,6 +8,7 @@ from data_gen.inspection import summarize
 from data_gen.mixes import benchmark_env_ids, resolve_mix, source_for_episode
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", ["dmc/cartpole-swingup", "dmc/walker-walk", "rs/Lift"])
 def test_corpus_env_gives_moving_64x64_frames(env_id):
     env = sim_envs.make(env_id)

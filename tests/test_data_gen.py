@@ -39,6 +39,7 @@ def two_worker_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.renders
 def test_two_workers_write_a_complete_robomimic_style_file(two_worker_run):
     with h5py.File(two_worker_run, "r") as f:
         assert sorted(f["data"].keys()) == ["demo_0", "demo_1", "demo_2", "demo_3"]
@@ -118,6 +119,7 @@ def test_foreign_and_corrupt_files_are_named(tmp_path, capsys):
     assert "not a readable HDF5 file" in capsys.readouterr().err
 
 
+@pytest.mark.renders
 def test_preview_writes_a_gif_grid(two_worker_run, tmp_path):
     import imageio.v2 as imageio
 

@@ -31,11 +31,13 @@ def _actions(env: gym.Env, seed: int, steps: int = EPISODE_STEPS) -> np.ndarray:
     return rng.uniform(-1, 1, size=(steps, *env.action_space.shape)).astype(np.float32)
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
 def test_gymnasium_env_checker(env_id):
     check_env(_env(env_id).unwrapped, skip_render_check=False)
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
 def test_observation_is_a_64x64_frame_that_is_not_blank(env_id):
     env = _env(env_id)
@@ -47,6 +49,7 @@ def test_observation_is_a_64x64_frame_that_is_not_blank(env_id):
     assert observation["state"].dtype == np.float64 and np.isfinite(observation["state"]).all()
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
 def test_same_seed_gives_the_same_trajectory(env_id):
     """Whatever the env played before: the second run follows another episode (collection resets one env many
@@ -78,6 +81,7 @@ def test_different_seeds_give_different_scenes(env_id):
     assert not np.array_equal(first, second)
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", sim_envs.ENV_IDS)
 def test_state_round_trip_is_exact(env_id):
     """Restoring a saved state, even after another reset, gives the same next state and the same frame, bit for bit."""
@@ -178,6 +182,7 @@ def test_console_scripts_stop_quietly_when_their_reader_goes_away(module, argv):
     assert "error" not in result.stderr and result.returncode == 141, result.stderr
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("env_id", ["vp2/RobosuitePush-v2", "vp2/RobosuitePush-v1", "vp2/RoboDesk-PushRed-v1"])
 def test_frames_are_the_same_with_the_geoms_outside_the_view_left_out(env_id):
     """Culling is a speed-up only: the frame it gives is bit for bit the one with every geom drawn."""

@@ -48,6 +48,7 @@ def test_unknown_and_conflicting_names_are_refused():
         select_backend({"MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "osmesa"}, find_library=_all_present)
 
 
+@pytest.mark.renders
 def test_this_process_renders_with_the_selected_backend():
     import os
 
@@ -66,6 +67,7 @@ def test_importing_mujoco_first_without_a_backend_is_an_error():
     assert "import sim_envs first" in result.stderr
 
 
+@pytest.mark.renders
 def test_a_single_colour_frame_raises():
     with pytest.raises(BlankFrameError, match="single colour"):
         check_frame(np.zeros((64, 64, 3), np.uint8))

@@ -137,6 +137,7 @@ def test_physics_is_metaworlds_step(env_pair):
     np.testing.assert_array_equal(get_physics_state(env.model, env.data), ours)
 
 
+@pytest.mark.renders
 def test_observation_and_frame(env_pair):
     env, _ = env_pair
     observation, _ = env.reset(seed=6)

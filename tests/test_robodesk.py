@@ -116,6 +116,7 @@ def test_unknown_task_names_valid_tasks():
         RoboDeskEnv("stack")
 
 
+@pytest.mark.renders
 def test_frame_is_upright_and_not_blank(envs):
     env = envs["open_slide"]
     image = env.reset(seed=0)[0]["image"]
@@ -127,6 +128,7 @@ def test_frame_is_upright_and_not_blank(envs):
     assert teal.sum() > 20 and rows.mean() > 40 and cols.mean() > 32
 
 
+@pytest.mark.renders
 def test_set_state_restores_next_state_and_frame(envs):
     env = envs["push_green"]
     env.reset(seed=5)
@@ -171,7 +173,6 @@ def test_hand_follows_the_action_with_the_elbow_at_its_limit(envs):
     assert env.data.qpos[env.scene.qpos_address("panda0_joint4")] >= elbow_low - 1e-3
 
 
-@pytest.mark.physics_only
 def test_the_package_controls_ik_is_dm_controls_solve_bit_for_bit():
     """vp2/RoboDesk-*-v2's controller ports dm_control's qpos_from_site_pose, which the robodesk package calls 50
     times an action: from the same joints and target, both land on the same joints, to the last bit (near
@@ -198,7 +199,6 @@ def test_the_package_controls_ik_is_dm_controls_solve_bit_for_bit():
     env.close()
 
 
-@pytest.mark.physics_only
 def test_a_v2_action_is_the_packages_control_loop_bit_for_bit():
     """One action of vp2/RoboDesk-*-v2 against the robodesk package's step, written out on dm_control's Physics (its
     50 IK solves in place on a copy, 10 legacy steps each with gravity and Coriolis cancelled), from the package's

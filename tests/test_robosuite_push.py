@@ -55,6 +55,7 @@ def test_a_scripted_push_moves_the_object_it_pushes(env):
     assert env.score(start) > 0.08
 
 
+@pytest.mark.renders
 def test_textures_are_part_of_the_state(env):
     env.reset(seed=4)
     saved, frame = env.get_state(), env.render()

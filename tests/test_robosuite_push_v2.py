@@ -33,6 +33,7 @@ def _push_actions(env, steps, seed):
     return actions
 
 
+@pytest.mark.renders
 def test_a_saved_state_replays_the_same_steps_and_frames_bit_for_bit(env):
     env.reset(seed=5)
     _push_actions(env, 3, seed=0)
@@ -47,7 +48,6 @@ def test_a_saved_state_replays_the_same_steps_and_frames_bit_for_bit(env):
         np.testing.assert_array_equal(frame_a, frame_b)
 
 
-@pytest.mark.physics_only
 def test_a_reset_after_an_episode_is_a_fresh_envs_reset_bit_for_bit(env):
     """The controller's gains live in the model: a reset must not carry the last episode's into the solver's warm
     start (collection, task sets and resumed jobs reset one env many times)."""
@@ -84,6 +84,7 @@ def test_success_is_read_from_the_objects_in_simulator_state(env):
         env.success()
 
 
+@pytest.mark.renders
 def test_the_frame_is_vp2s_camera_anti_aliased_like_a_256_render_area_downsampled(env):
     camera = env.model.camera(VP2_CAMERA)
     position, quaternion = (np.array(VP2_CAMERA_POSE[key].split(), float) for key in ("pos", "quat"))
@@ -105,6 +106,7 @@ def test_the_frame_is_vp2s_camera_anti_aliased_like_a_256_render_area_downsample
     aliased.close()
 
 
+@pytest.mark.renders
 def test_the_objects_wear_the_forks_own_textures_and_robosuites_stock_ones_are_an_option(env):
     """VP²'s PushCenterMulti draws each object's image from the fork's 13 (shipped with the package); robosuite's
     stock 13 (task set 5) fill the same slots, so the state, texture draws included, is the same under both."""
@@ -122,6 +124,7 @@ def test_the_objects_wear_the_forks_own_textures_and_robosuites_stock_ones_are_a
         RobosuitePushV2Config(textures="fork")
 
 
+@pytest.mark.renders
 def test_the_hand_sits_near_the_top_of_the_frame_and_the_objects_below_it(env):
     env.reset(seed=4)
     before = env.render().astype(int)

@@ -28,6 +28,7 @@ def test_the_same_command_gives_identical_instances(task_dir, tmp_path):
         np.testing.assert_array_equal(a.goal_image, b.goal_image)
 
 
+@pytest.mark.renders
 def test_goal_images_are_renders_of_the_goal_states_and_goals_differ_from_starts(task_dir):
     import sim_envs
     from data_gen.policies import NoiseConfig, make_policy
@@ -85,6 +86,7 @@ def test_unknown_suite_is_one_clear_line(capsys, tmp_path):
     assert "valid choices: vp2, robosuite, robosuite-v1, robodesk, robodesk-v2, metaworld" in capsys.readouterr().err
 
 
+@pytest.mark.renders
 def test_preview_of_a_task_file_is_a_png_of_initial_and_goal(task_dir, tmp_path):
     import imageio.v2 as imageio
 
@@ -103,6 +105,7 @@ def test_info_describes_a_task_file(task_dir, capsys):
 SHIPPED = sorted(__import__("glob").glob(str(__import__("pathlib").Path(__file__).parent.parent / "tasks" / "*.hdf5")))
 
 
+@pytest.mark.renders
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.rsplit("/", 1)[-1])
 def test_shipped_task_sets_still_match_their_envs(path):
     """A change to an env's dynamics, rendering or reset must bump its -vN and rebuild tasks/: this catches it."""

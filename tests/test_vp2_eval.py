@@ -102,25 +102,24 @@ def test_the_earlier_samplers_runs_resume_only_under_its_first_noise_scale(tmp_p
 
 def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "killed.jsonl"
-    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",
-               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "1", "--seeds", "1", "2", "3",
-               "--no-progress", "--out", str(out)]
+    # the random floor: its episodes take a second, and the bookkeeping is the same for every model
+    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "random", "--suite", PUSH_RED,
+               "--first-instances", "1", "--seeds", "1", "2", "3", "4", "--no-progress", "--out", str(out)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline and (not out.exists() or not out.read_text().count("\n")):
-        time.sleep(0.05)
+        time.sleep(0.02)
     process.send_signal(signal.SIGKILL)
     process.wait()
     finished = len(read_records(str(out)))
-    assert 1 <= finished < 3
+    assert 1 <= finished < 4
     subprocess.run(command, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     resumed = read_records(str(out))
-    reference = tmp_path / "reference.jsonl"
-    subprocess.run([*command[:-1], str(reference)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+    reference = run(RunConfig(model="random", suite=(PUSH_RED,), first_instances=1, seeds=(1, 2, 3, 4),
+                              progress=False, out=str(tmp_path / "reference.jsonl")))
     key = lambda r: (r["instance"], r["seed"])  # noqa: E731
-    assert sorted(map(key, resumed)) == sorted(map(key, read_records(str(reference))))
-    by_key = {key(r): r for r in read_records(str(reference))}
+    assert sorted(map(key, resumed)) == sorted(map(key, reference))
+    by_key = {key(r): r for r in reference}
     for r in resumed:
         assert r["best_score"] == by_key[key(r)]["best_score"] and r["success"] == by_key[key(r)]["success"]
 
@@ -128,13 +127,13 @@ def test_a_killed_run_restarted_with_the_same_command_loses_and_duplicates_nothi
 def test_a_run_stopped_by_sigterm_says_so_and_leaves_only_whole_records(tmp_path):
     """What a cluster's time limit sends: the run stops as on Ctrl-C, not mid-write."""
     out = tmp_path / "stopped.jsonl"
-    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "simulator", "--samples", "2", "--workers", "1",
-               "--cost", "pixel_sse", "--suite", PUSH_RED, "--first-instances", "2", "--seeds", "1", "2",
-               "--no-progress", "--gif", str(tmp_path / "gifs"), "--out", str(out)]
+    command = [sys.executable, "-m", "vp2_eval", "run", "--model", "random", "--suite", PUSH_RED,
+               "--first-instances", "2", "--seeds", "1", "2", "--no-progress", "--gif", str(tmp_path / "gifs"),
+               "--out", str(out)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and (not out.exists() or not out.read_text().count("\n")):
-                time.sleep(0.05)
+        time.sleep(0.02)
     assert out.exists(), "no episode finished within 120 s: the stop below would land before the run started"
     process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)

@@ -11,6 +11,7 @@ from vp2_eval.costs import pixel_sse
 from vp2_eval.models import SimulatorModel
 
 
+@pytest.mark.renders
 def test_the_oracle_predicts_what_the_env_does():
     env = sim_envs.make("vp2/RobosuitePush-v1").unwrapped
     env.reset(seed=3)
