@@ -1,7 +1,8 @@
 """``data-gen collect``: scripted, perturbed or random trajectories, collected in parallel into one dataset file.
 
 Every episode's seeds derive from (run seed, episode index, attempt) alone, so the same command writes the same
-content whatever the worker count, and a resumed run continues exactly where the killed one stopped.
+content whatever the worker count, and a resumed run continues exactly where the killed one stopped, once the
+earliest stored episode of each env has replayed bit for bit (an env changed since would mix two envs in one file).
 """
 from __future__ import annotations
 
@@ -283,6 +284,8 @@ def _collect_locked(config: CollectConfig, command_line: str | None) -> str:
         print(f"{config.out} is already complete ({config.episodes} episodes)")
         return config.out
     done = dataset.finished_indices(parts_dir)
+    if done and len(done) < config.episodes:
+        check_stored_episodes_replay(config, parts_dir, done)
     if len(done) < config.episodes:
         check_free_space(folder, shard_room(config), "one episode's shard")
     attributes = file_attributes(config, command_line or " ".join(sys.argv))
@@ -301,6 +304,31 @@ def _collect_locked(config: CollectConfig, command_line: str | None) -> str:
                                     f"they are kept in {parts_dir}; free some space and rerun with --resume")
     dataset.merge_shards(parts_dir, config.out, config.episodes, attributes)
     return config.out
+
+
+def check_stored_episodes_replay(config: CollectConfig, parts_dir: str, done: set[int]) -> None:
+    """Before a resume adds episodes: the earliest stored episode of each env, played again in the workers, must come
+    out bit for bit as stored. Otherwise the env changed (its dynamics, look or reset) since those shards were written,
+    and the file would mix two envs' episodes."""
+    earliest: dict[str, int] = {}
+    for index in sorted(done):
+        earliest.setdefault(source_for_episode(config, index)[0], index)
+    results = parallel.imap_unordered(partial(_collect_reporting_failure, config), sorted(earliest.values()),
+                                      config.backend, config.workers, config.address)
+    changed = []
+    try:
+        for index, episode in results:
+            stored = dataset.read_shard(parts_dir, index)
+            same = isinstance(episode, dataset.Episode) and all(
+                np.array_equal(getattr(episode, name), stored[name]) for name in ("actions", "states", "images"))
+            if not same:
+                changed.append(f"episode {index} ({source_for_episode(config, index)[0]})")
+    finally:
+        results.close()
+    if changed:
+        raise ValueError(f"resume: {parts_dir} holds episodes the env no longer plays the same way "
+                         f"({', '.join(sorted(changed))}): the env changed since they were collected; "
+                         "pass --overwrite to collect them all again")
 
 
 def _run_episodes(config: CollectConfig, parts_dir: str, todo: list[int], already_done: int) -> list[str]:

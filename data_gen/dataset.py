@@ -108,6 +108,13 @@ def shard_path(parts_dir: str, index: int) -> str:
     return os.path.join(parts_dir, f"episode_{index:07d}.hdf5")
 
 
+def read_shard(parts_dir: str, index: int) -> dict[str, np.ndarray]:
+    """One finished shard's actions, states and frames."""
+    with h5py.File(shard_path(parts_dir, index), "r") as f:
+        group = f["episode"]
+        return {"actions": group["actions"][()], "states": group["states"][()], "images": group["obs/image"][()]}
+
+
 def finished_indices(parts_dir: str) -> set[int]:
     """Episodes whose shard is complete (a shard exists only once renamed into place)."""
     if not os.path.isdir(parts_dir):

@@ -86,6 +86,29 @@ def test_resume_after_a_kill_gives_the_uninterrupted_content(two_worker_run, tmp
     _assert_same_content(_content(out), _content(two_worker_run))
 
 
+def test_a_resume_refuses_when_the_env_no_longer_plays_the_stored_episodes(tmp_path, capsys):
+    """A resume across a change to the env (its look, dynamics or reset) would mix two envs' episodes in one file."""
+    import json
+
+    from data_gen import collect
+
+    out = str(tmp_path / "push.hdf5")
+    config = collect.CollectConfig(envs=("vp2/RobosuitePush-v1",), policy="scripted", steps=20, noise=0.05, seed=3,
+                                   episodes=2, workers=1, out=out, progress=False)
+    parts = out + ".parts"
+    os.makedirs(parts)
+    with open(os.path.join(parts, collect.RUN_FILE), "w") as f:  # an interrupted run of the command below
+        json.dump(collect._content(config), f)
+    episode = collect.collect_episode(config, 0)
+    episode.images[5, 10, 10, 0] ^= 1  # as the env drew it before a change to its look
+    dataset.write_shard(parts, episode)
+    command = [*COLLECT, "--episodes", "2", "--workers", "1", "--out", out, "--resume"]
+    assert data_gen_main(command) == 2
+    error = capsys.readouterr().err
+    assert "episode 0 (vp2/RobosuitePush-v1)" in error and "--overwrite" in error and error.count("\n") == 1
+    assert not os.path.exists(out) and dataset.finished_indices(parts) == {0}
+
+
 @pytest.mark.parametrize("arguments, message", [
     (["--env", "vp2/Nope-v0"], "valid choices: vp2/RobosuitePush-v1"),
     (["--policy", "magic"], "valid choices: scripted, random, biased"),
