@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import sys
 
 from sim_envs.files import write_text_atomically
 from vp2_eval.results import read_records
@@ -53,7 +55,10 @@ def main() -> None:
         variants.append((label, path, baseline or args.baseline))
     results = {label: {"records": path, "baseline": baseline, **compare(outcomes(baseline), outcomes(path))}
                for label, path, baseline in variants}
-    lines = ["# Push oracle: one change at a time, on the same episodes", "",
+    # to rerun as the records grow (the labels double-quoted, as a shell takes them)
+    command = " ".join(a if re.fullmatch(r"[\w./,=-]+", a) else f'"{a}"' for a in
+                       ["benchmarks/push_oracle_ablation.py", *sys.argv[1:]])
+    lines = ["# Push oracle: one change at a time, on the same episodes", "", f"`{command}`", "",
              "| change | with it | without it | episodes | solved by both | only without it | only with it | "
              "by neither |", "|---|---|---|---|---|---|---|---|"]
     for label, result in results.items():
@@ -65,7 +70,7 @@ def main() -> None:
         lines += [f"| {r['instance']} | {r['seed']} | {r['baseline']} ({r['baseline_steps']}) | "
                   f"{r['variant']} ({r['variant_steps']}) |" for r in result["rows"]]
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    write_text_atomically(args.out + ".json", json.dumps({"variants": results}, indent=1) + "\n")
+    write_text_atomically(args.out + ".json", json.dumps({"command": command, "variants": results}, indent=1) + "\n")
     write_text_atomically(args.out + ".md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 
