@@ -1,7 +1,7 @@
-"""One change to the oracle (or any model's run), measured on the same episodes of one task: pairs each (instance, seed) of a variant's records with
-the baseline's and counts the episodes each solves (both, only one, neither). Instances are matched by index, so a
-variant on another task set (new goal images of the same states) pairs with the baseline on the old one. Writes
-OUT.json and OUT.md.
+"""One change to the oracle (or any model's run), measured on the same episodes of one task: pairs each (instance,
+seed) of a variant's records with the baseline's and counts the episodes each solves (both, only one, neither).
+Instances are matched by index, so a variant on another task set (new goal images of the same states) pairs with the
+baseline on the old one. Writes OUT.json and OUT.md.
 
     .venv/bin/python benchmarks/oracle_ablation.py --baseline results/push_v2_taskset5/oracle.jsonl \\
         --variant "the fork's textures=results/push_v2/ablation_textures.jsonl" \\
@@ -22,8 +22,8 @@ from sim_envs.files import write_text_atomically
 from vp2_eval.results import read_records
 
 
-def outcomes(path: str, task: str) -> dict[tuple[int, int], dict]:
-    return {(int(r["instance"]), int(r["seed"])): r for r in read_records(path) if r["task"] == task}
+def outcomes(records: list[dict], task: str) -> dict[tuple[int, int], dict]:
+    return {(int(r["instance"]), int(r["seed"])): r for r in records if r["task"] == task}
 
 
 def compare(baseline: dict, variant: dict) -> dict:
@@ -55,13 +55,14 @@ def main() -> None:
             if not os.path.exists(name):
                 raise SystemExit(f"variant {label!r}: no such records file {name}")
         variants.append((label, path, baseline or args.baseline))
-    tasks = sorted({r["task"] for path in {args.baseline, *(v[1] for v in variants), *(v[2] for v in variants)}
-                    for r in read_records(path)})
+    paths = {args.baseline, *(path for _, path, _ in variants), *(baseline for _, _, baseline in variants)}
+    records = {path: read_records(path) for path in paths}  # each file read once
+    tasks = sorted({r["task"] for rows in records.values() for r in rows})
     if args.task not in tasks if args.task else len(tasks) != 1:
         raise SystemExit(f"task: pairs are made within one task; valid choices: {', '.join(tasks) or 'none'}")
     task = args.task or tasks[0]
     results = {label: {"records": path, "baseline": baseline,
-                       **compare(outcomes(baseline, task), outcomes(path, task))}
+                       **compare(outcomes(records[baseline], task), outcomes(records[path], task))}
                for label, path, baseline in variants}
     # to rerun as the records grow (the labels double-quoted, as a shell takes them)
     command = " ".join(a if re.fullmatch(r"[\w./,=-]+", a) else f'"{a}"' for a in
@@ -78,7 +79,8 @@ def main() -> None:
         lines += [f"| {r['instance']} | {r['seed']} | {r['baseline']} ({r['baseline_steps']}) | "
                   f"{r['variant']} ({r['variant_steps']}) |" for r in result["rows"]]
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    write_text_atomically(args.out + ".json", json.dumps({"command": command, "task": task, "variants": results}, indent=1) + "\n")
+    record = {"command": command, "task": task, "variants": results}
+    write_text_atomically(args.out + ".json", json.dumps(record, indent=1) + "\n")
     write_text_atomically(args.out + ".md", "\n".join(lines) + "\n")
     print("\n".join(lines))
 

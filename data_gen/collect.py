@@ -313,7 +313,8 @@ def check_stored_episodes_replay(config: CollectConfig, parts_dir: str, done: se
     earliest: dict[str, int] = {}
     for index in sorted(done):
         earliest.setdefault(source_for_episode(config, index)[0], index)
-    results = parallel.imap_unordered(partial(_collect_reporting_failure, config), sorted(earliest.values()),
+    env_of = {index: env_id for env_id, index in earliest.items()}
+    results = parallel.imap_unordered(partial(_collect_reporting_failure, config), sorted(env_of),
                                       config.backend, config.workers, config.address)
     changed = []
     try:
@@ -322,7 +323,7 @@ def check_stored_episodes_replay(config: CollectConfig, parts_dir: str, done: se
             same = isinstance(episode, dataset.Episode) and all(
                 np.array_equal(getattr(episode, name), stored[name]) for name in ("actions", "states", "images"))
             if not same:
-                changed.append(f"episode {index} ({source_for_episode(config, index)[0]})")
+                changed.append(f"episode {index} ({env_of[index]})")
     finally:
         results.close()
     if changed:
