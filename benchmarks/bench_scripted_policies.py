@@ -7,10 +7,12 @@ episode runs from ``reset(seed)`` as there, and success counts at any step. Pert
 noise (``Perturbed(policy, NoiseConfig(std, beta=0))``), the protocol's 0.1 and 0.2 for the training data.
 
     .venv/bin/python benchmarks/bench_scripted_policies.py [--seeds 50] [--task open_slide ...]
+        [--out results/robodesk_v1_scripts]   (also writes OUT.md and OUT.json)
 """
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import sim_envs
@@ -20,6 +22,8 @@ from data_gen.policies.base import NoiseConfig, Perturbed
 from data_gen.policies.robodesk_scripts import TASK_OF_ENV_ID, RoboDeskScript
 from data_gen.task_sets import instance_seed
 from sim_envs.base import EPISODE_STEPS, SimulationUnstableError
+from sim_envs.files import write_text_atomically
+from vp2_eval.results import cpu_model
 
 NOISE_STDS = (0.1, 0.2)
 
@@ -47,7 +51,10 @@ def main() -> None:
     parser.add_argument("--long-horizon", type=int, default=40, help="steps for the noise-free long-horizon column")
     parser.add_argument("--task", action="append", choices=sorted(TASK_OF_ENV_ID.values()),
                         help="only these tasks (repeat); default all seven")
+    parser.add_argument("--out", default="", help="also write OUT.md and OUT.json")
     args = parser.parse_args()
+    if args.seeds < 1 or args.long_horizon < 1:
+        parser.error("--seeds and --long-horizon must be at least 1")
     tasks = args.task or list(TASK_OF_ENV_ID.values())
     env_of_task = {task: env_id for env_id, task in TASK_OF_ENV_ID.items()}
 
@@ -56,6 +63,7 @@ def main() -> None:
               + f" {f'{args.long_horizon}-step pct':>13} {'s/episode':>9}")
     print(header)
     print("-" * len(header))
+    records = {}
     for task in tasks:
         env_id = env_of_task[task]
         env = sim_envs.make(env_id)
@@ -76,6 +84,35 @@ def main() -> None:
         print(f"{task:<26} {100.0 * len(solved) / len(clean):>11.0f} {mean_steps:>10} {rates} {long_pct:>13.0f} "
               f"{seconds:>9.2f}",
               flush=True)
+        records[task] = {"solved": float(np.mean([s is not None for s in clean])),
+                         "mean_steps": float(np.mean(solved)) if solved else None,
+                         "solved_with_noise": {str(std): float(np.mean([s is not None for s in run]))
+                                               for std, run in zip(NOISE_STDS, perturbed)},
+                         "solved_long_horizon": float(np.mean([s is not None for s in long])),
+                         "seconds_per_episode": seconds}
+    if args.out:
+        write_record(args, records)
+
+
+def write_record(args, records: dict) -> None:
+    command = (f"benchmarks/bench_scripted_policies.py --seeds {args.seeds} --long-horizon {args.long_horizon}"
+               + "".join(f" --task {t}" for t in args.task or ()))
+    noise_columns = " / ".join(str(std) for std in NOISE_STDS)
+    lines = ["# The RoboDesk scripts on v1: how often each solves its task", "",
+             f"`{command}` on {cpu_model()}, {time.strftime('%Y-%m-%d')}; {args.seeds} instance seeds per task (those "
+             "of the v1 ids, as `data-gen tasks` draws them); success at any step", "",
+             f"| task | {EPISODE_STEPS} steps (one episode) | {args.long_horizon} steps | noise {noise_columns}, "
+             f"{EPISODE_STEPS} steps | mean steps to success |", "|---|---|---|---|---|"]
+    for task, r in records.items():
+        noisy = " / ".join(f"{100 * r['solved_with_noise'][str(std)]:.0f}" for std in NOISE_STDS)
+        steps = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.1f}"
+        lines.append(f"| {task} | {100 * r['solved']:.0f} % | {100 * r['solved_long_horizon']:.0f} % | {noisy} % | "
+                     f"{steps} |")
+    write_text_atomically(args.out + ".json", json.dumps(
+        {"command": command, "cpu": cpu_model(), "date": time.strftime("%Y-%m-%d"), "seeds": args.seeds,
+         "tasks": records}, indent=1) + "\n")
+    write_text_atomically(args.out + ".md", "\n".join(lines) + "\n")
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -52,3 +52,42 @@ def test_the_protocol_cost_without_a_trained_classifier_says_how_to_train_one(tm
     with pytest.raises(ValueError, match="no success classifier for vp2/RoboDesk-PushRed-v1 .* vp2-eval train-classifier"):
         run(RunConfig(model="simulator", suite=(PUSH_RED,), seeds=(1,), workers=1, tasks_dir=str(tmp_path / "tasks"),
                       out=str(tmp_path / "r.jsonl"), progress=False))
+
+
+def test_the_vp2_architecture_is_vp2s_conv_predictor_layer_for_layer():
+    from vp2_eval.classifier import ClassifierConfig, build_classifier
+
+    model = build_classifier(ClassifierConfig(architecture="vp2"))
+    # s-tian/vp2 util/conv_predictor.py, ConvPredictor(num_linear_layers=1), in the order its state dict holds them
+    vp2_layout = [(32, 3, 3, 3), (32,)] + [(32, 32, 3, 3), (32,)] * 6 + [(3, 32, 3, 3), (3,), (1024, 12288), (1024,),
+                                                                       (1, 1024), (1,)]
+    assert [tuple(p.shape) for p in model.parameters()] == vp2_layout
+    assert sum(p.numel() for p in model.parameters()) == 12_642_212
+    import torch
+    frames = torch.rand(2, 64, 64, 3)
+    assert model(frames).shape == (2,)
+
+
+def test_a_vp2_classifier_trains_with_vp2s_recipe_and_loads_back_as_trained(push_red_data, tmp_path):
+    import torch
+
+    from vp2_eval.classifier import TrainClassifierConfig, load_classifier, train_classifier
+
+    report = train_classifier(TrainClassifierConfig(
+        task=PUSH_RED, data=(push_red_data,), architecture="vp2", steps=3, batch_size=8, balanced=False,
+        clip_grad_norm=1.0, progress=False, out=str(tmp_path / "tasks" / "classifiers")), str(tmp_path))
+    assert report["config"]["architecture"] == "vp2" and report["train"]["clip_grad_norm"] == 1.0
+    loaded = load_classifier(str(tmp_path / "tasks"), PUSH_RED)
+    assert type(loaded).__name__ == "VP2SuccessClassifier"
+    frames = torch.rand(3, 64, 64, 3)
+    with torch.no_grad():
+        logits = loaded(frames)
+    assert torch.isfinite(logits).all() and logits.shape == (3,)
+
+
+def test_an_unknown_architecture_is_one_line_naming_the_choices_before_any_labelling(tmp_path):
+    from vp2_eval.classifier import TrainClassifierConfig, train_classifier
+
+    with pytest.raises(ValueError, match=r"^architecture: unknown 'resnet'; valid choices: small, vp2$"):
+        train_classifier(TrainClassifierConfig(task=PUSH_RED, data=(str(tmp_path / "missing.hdf5"),),
+                                               architecture="resnet"), str(tmp_path))
