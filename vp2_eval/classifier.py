@@ -112,7 +112,7 @@ class TrainClassifierConfig:
     data: tuple[str, ...] = field(default=("data/robodesk.hdf5",), metadata={
         "help": "data-gen datasets holding episodes of the task"})
     architecture: str = field(default="small", metadata={
-        "help": f"the network: {' or '.join(ARCHITECTURES)} (vp2: VP²'s own, 12.6M weights; module docstring)"})
+        "help": f"the network: {' or '.join(ARCHITECTURES)} (vp2: VP²'s ConvPredictor, 12.6M weights)"})
     steps: int = field(default=1500, metadata={"help": "optimiser steps"})
     batch_size: int = field(default=64, metadata={"help": "frames per step"})
     balanced: bool = field(default=True, metadata={
