@@ -76,13 +76,6 @@ class VP2SuccessClassifier(nn.Module):
         return self.head(self.features(frames.permute(0, 3, 1, 2)))[:, 0]
 
 
-def build_classifier(config: ClassifierConfig | None = None) -> nn.Module:
-    config = config or ClassifierConfig()
-    if config.architecture not in ARCHITECTURES:
-        raise ValueError(f"architecture: unknown {config.architecture!r}; valid choices: {', '.join(ARCHITECTURES)}")
-    return VP2SuccessClassifier(config) if config.architecture == "vp2" else SuccessClassifier(config)
-
-
 class SuccessClassifier(nn.Module):
     """The small classifier: three residual blocks, each followed by a stride-2 convolution."""
 
@@ -102,6 +95,17 @@ class SuccessClassifier(nn.Module):
         """frames (B, 64, 64, 3) in [0, 1] -> success logits (B,)."""
         x = frames.permute(0, 3, 1, 2) * 2 - 1  # B 3 H W in [-1, 1]
         return self.head(F.relu(self.features(x)))[:, 0]
+
+
+def check_architecture(architecture: str) -> None:
+    if architecture not in ARCHITECTURES:
+        raise ValueError(f"architecture: unknown {architecture!r}; valid choices: {', '.join(ARCHITECTURES)}")
+
+
+def build_classifier(config: ClassifierConfig | None = None) -> nn.Module:
+    config = config or ClassifierConfig()
+    check_architecture(config.architecture)
+    return VP2SuccessClassifier(config) if config.architecture == "vp2" else SuccessClassifier(config)
 
 
 @dataclass(frozen=True)
@@ -187,8 +191,7 @@ def train_classifier(config: TrainClassifierConfig, tasks_dir: str) -> dict:
             raise ValueError(f"{name} must be > 0, got {getattr(config, name)}")
     if config.clip_grad_norm < 0:
         raise ValueError(f"clip_grad_norm must be >= 0 (0: no clipping), got {config.clip_grad_norm}")
-    if config.architecture not in ARCHITECTURES:
-        raise ValueError(f"architecture: unknown {config.architecture!r}; valid choices: {', '.join(ARCHITECTURES)}")
+    check_architecture(config.architecture)
     if config.threads:
         torch.set_num_threads(config.threads)
     frames, labels = label_frames(config.task, config.data, "train")
