@@ -78,18 +78,16 @@ def main() -> None:
         long = [steps_to_success(env, RoboDeskScript(task), seed, i, args.long_horizon) for i, seed in enumerate(seeds)]
         env.close()
         solved = [s for s in clean if s is not None]
-        mean_steps = f"{np.mean(solved):.1f}" if solved else "-"
-        rates = " ".join(f"{100.0 * np.mean([s is not None for s in run]):>12.0f}" for run in perturbed)
-        long_pct = 100.0 * np.mean([s is not None for s in long])
-        print(f"{task:<26} {100.0 * len(solved) / len(clean):>11.0f} {mean_steps:>10} {rates} {long_pct:>13.0f} "
-              f"{seconds:>9.2f}",
-              flush=True)
-        records[task] = {"solved": float(np.mean([s is not None for s in clean])),
-                         "mean_steps": float(np.mean(solved)) if solved else None,
-                         "solved_with_noise": {str(std): float(np.mean([s is not None for s in run]))
-                                               for std, run in zip(NOISE_STDS, perturbed)},
-                         "solved_long_horizon": float(np.mean([s is not None for s in long])),
-                         "seconds_per_episode": seconds}
+        record = {"solved": len(solved) / len(clean), "mean_steps": float(np.mean(solved)) if solved else None,
+                  "solved_with_noise": {str(std): float(np.mean([s is not None for s in run]))
+                                        for std, run in zip(NOISE_STDS, perturbed)},
+                  "solved_long_horizon": float(np.mean([s is not None for s in long])),
+                  "seconds_per_episode": seconds}
+        records[task] = record
+        mean_steps = "-" if record["mean_steps"] is None else f"{record['mean_steps']:.1f}"
+        rates = " ".join(f"{100.0 * rate:>12.0f}" for rate in record["solved_with_noise"].values())
+        print(f"{task:<26} {100.0 * record['solved']:>11.0f} {mean_steps:>10} {rates} "
+              f"{100.0 * record['solved_long_horizon']:>13.0f} {seconds:>9.2f}", flush=True)
     if args.out:
         write_record(args, records)
 

@@ -38,25 +38,16 @@ class ClassifierConfig:
 
 
 class ResidualBlock(nn.Module):
-    def __init__(self, channels: int):
+    """x + conv(relu(conv(relu(x)))); VP²'s block has no activation before its first convolution."""
+
+    def __init__(self, channels: int, activate_input: bool = True):
         super().__init__()
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
         self.conv2 = nn.Conv2d(channels, channels, 3, padding=1)
+        self.activate_input = activate_input
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + self.conv2(F.relu(self.conv1(F.relu(x))))
-
-
-class VP2ResidualBlock(nn.Module):
-    """VP²'s residual block: x + conv(relu(conv(x))), 32 channels, no activation before the first convolution."""
-
-    def __init__(self, channels: int = 32):
-        super().__init__()
-        self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
-        self.conv2 = nn.Conv2d(channels, channels, 3, padding=1)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + self.conv2(F.relu(self.conv1(x)))
+        return x + self.conv2(F.relu(self.conv1(F.relu(x) if self.activate_input else x)))
 
 
 class VP2SuccessClassifier(nn.Module):
@@ -67,7 +58,7 @@ class VP2SuccessClassifier(nn.Module):
         self.config = config
         self.features = nn.Sequential(
             nn.Conv2d(3, 32, 3, padding=1),
-            VP2ResidualBlock(), nn.ReLU(), VP2ResidualBlock(), nn.ReLU(), VP2ResidualBlock(), nn.ReLU(),
+            *[layer for _ in range(3) for layer in (ResidualBlock(32, activate_input=False), nn.ReLU())],
             nn.Conv2d(32, 3, 3, padding=1))
         self.head = nn.Sequential(nn.Flatten(), nn.Linear(12288, 1024), nn.ReLU(), nn.Linear(1024, 1))
 
